@@ -1,0 +1,131 @@
+//! `grm inspect [SCENE] [--json] [--voxel-model]`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use grm::config::{self, Scene};
+use grm::layout::{self, BuildOptions, Summary};
+use grm::volume::{Shape, VoxelGrid};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A scene file, or a generated volume: `cube:N` (a full cube of side
+    /// N) or `sphere:D` (a ball of diameter D), 1 mm voxels. Default: the
+    /// embedded organ scene.
+    scene: Option<String>,
+    /// Print one JSON object (keys documented in docs/layout.md).
+    #[arg(long)]
+    json: bool,
+    /// Build the full voxel model (every voxel an element) instead.
+    #[arg(long)]
+    voxel_model: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let scene = load(args.scene.as_deref())?;
+    let mut opts = BuildOptions::from_scene(&scene);
+    if args.voxel_model {
+        opts.max_level = 0;
+    }
+    let t = Instant::now();
+    let layout = layout::build(&scene.grid, &opts);
+    let build_ms = t.elapsed().as_secs_f64() * 1e3;
+    let t = Instant::now();
+    let invariants = layout::validate(&layout, &scene.grid, &opts.densities);
+    let check_ms = t.elapsed().as_secs_f64() * 1e3;
+    let summary = Summary::new(&layout, build_ms, invariants);
+
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_text(&scene, &layout, &summary, check_ms);
+    }
+    Ok(if invariants.all() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(super::EXIT_INVARIANT)
+    })
+}
+
+/// A scene from a file, a generator spec, or the embedded default.
+pub fn load(spec: Option<&str>) -> anyhow::Result<Scene> {
+    let Some(spec) = spec else {
+        return Ok(config::default_scene());
+    };
+    if let Some((kind, n)) = spec.split_once(':')
+        && matches!(kind, "cube" | "sphere")
+    {
+        let n: u32 = n
+            .parse()
+            .ok()
+            .filter(|n| (1..=grm::volume::MAX_DIM).contains(n) && *n as u64 * *n as u64 * *n as u64 <= grm::volume::MAX_VOXELS)
+            .with_context(|| format!("`{spec}`: N must be a whole number in 1..=645"))?;
+        return Ok(generated(kind, n));
+    }
+    let path = PathBuf::from(spec);
+    if !path.exists() {
+        bail!("{spec}: no such scene file (or use cube:N / sphere:D)");
+    }
+    Ok(config::load(&path)?)
+}
+
+fn generated(kind: &str, n: u32) -> Scene {
+    let mut scene = config::default_scene();
+    let dims = [n; 3];
+    let grid = if kind == "cube" {
+        VoxelGrid::full(dims, 1e-3)
+    } else {
+        let mut g = VoxelGrid::new(dims, 1e-3);
+        let r = n as f64 / 2.0;
+        g.paint(&Shape::Sphere { center: [r; 3], radius: r }, |_| 1);
+        g
+    };
+    scene.name = format!("{kind}-{n}");
+    scene.file = PathBuf::from(format!("{kind}:{n}"));
+    scene.grid = grid;
+    scene.materials.truncate(1);
+    scene.anchors.clear();
+    scene.max_level = config::deepest_level(dims);
+    scene
+}
+
+fn print_text(scene: &Scene, layout: &layout::Layout, s: &Summary, check_ms: f64) {
+    let [nx, ny, nz] = scene.grid.dims();
+    println!("scene        {} ({})", scene.name, scene.file.display());
+    println!(
+        "grid         {nx} × {ny} × {nz}, voxel {} mm, max level {}",
+        scene.grid.voxel_size() * 1e3,
+        layout.max_level()
+    );
+    println!("voxels       {}", s.voxels);
+    println!(
+        "elements     {}  (compression {:.4}; {:.2} per voxel of surface area)",
+        s.elements,
+        s.compression,
+        s.elements as f64 / (s.voxels as f64).powf(2.0 / 3.0)
+    );
+    for (l, n) in s.elements_per_level.iter().enumerate() {
+        println!("  level {l:<2}   {n}");
+    }
+    println!(
+        "vertices     {}  (per element min {}, mean {:.2}, max {}; {} fixed)",
+        s.vertices,
+        s.vertices_per_element.min,
+        s.vertices_per_element.mean,
+        s.vertices_per_element.max,
+        layout.fixed_count()
+    );
+    println!(
+        "build        {:.1} ms ({} rounds), check {:.1} ms, LUT {:.1} MB",
+        s.build_ms,
+        layout.build_rounds(),
+        check_ms,
+        layout.lut().bytes() as f64 / 1e6
+    );
+    println!("invariants");
+    for (name, ok) in s.invariants.named() {
+        println!("  {name:<15} {}", if ok { "ok" } else { "FAILED" });
+    }
+}

@@ -1,0 +1,41 @@
+//! Subcommands of the `grm` binary.
+
+mod inspect;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Real-time soft-tissue simulation on the Gradational element Resolution
+/// Model.
+#[derive(Parser)]
+#[command(name = "grm", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Build a scene's element layout and report it, with every invariant.
+    Inspect(inspect::Args),
+}
+
+/// Exit status when an invariant fails.
+pub const EXIT_INVARIANT: u8 = 1;
+/// Exit status for a bad scene or bad arguments.
+pub const EXIT_USAGE: u8 = 2;
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Inspect(args) => inspect::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("grm: {e:#}");
+            ExitCode::from(EXIT_USAGE)
+        }
+    }
+}

@@ -1,0 +1,162 @@
+//! Scene files (RON): what they may say ([`raw`]), how it is checked
+//! ([`resolve`]), and the valid [`Scene`] that comes out.
+//!
+//! Every key, with its default, is documented in `docs/config.md`. An
+//! unknown key, a missing key, a wrong type or a value out of range is a
+//! [`SceneError`] that names the file, `line:column` and key path.
+
+mod error;
+pub mod locate;
+pub mod raw;
+mod resolve;
+
+use std::path::{Path, PathBuf};
+
+pub use error::{Location, SceneError};
+pub use resolve::{MAX_MATERIALS, deepest_level};
+
+use crate::volume::VoxelGrid;
+
+/// The scene `grm` uses when none is given: an organ-like body built with
+/// added and subtracted shapes (`configs/scenes/organ.ron`).
+pub const DEFAULT_SCENE: &str = include_str!("../../configs/scenes/organ.ron");
+/// How the embedded default scene is named in messages.
+pub const DEFAULT_SCENE_NAME: &str = "<embedded organ.ron>";
+
+/// A checked scene: nothing in it can be invalid.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// Scene name (the file's stem unless the file names it).
+    pub name: String,
+    /// The file the scene came from, as named.
+    pub file: PathBuf,
+    /// The tissue volume.
+    pub grid: VoxelGrid,
+    /// Materials: index 0 is the scene's, index `i + 1` region `i`'s.
+    pub materials: Vec<Material>,
+    /// Vertices inside any anchor are fixed (voxel coordinates).
+    pub anchors: Vec<Anchor>,
+    /// Deepest element level.
+    pub max_level: u8,
+    /// Room reserved for topology change.
+    pub capacity: Capacity,
+}
+
+/// Checked material constants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Material {
+    /// Restoring stiffness per vertex, N/m (> 0).
+    pub stiffness: f64,
+    /// Velocity damping rate, 1/s (>= 0).
+    pub damping: f64,
+    /// Mass density, kg/m³ (> 0).
+    pub density: f64,
+    /// Tearing force threshold of a face connection, N (> 0).
+    pub separation_threshold: f64,
+}
+
+/// A region whose vertices are held fixed, in voxel coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Anchor {
+    /// `min <= p <= max` on every axis.
+    Box { min: [f64; 3], max: [f64; 3] },
+    /// `(p - point) · normal <= 0`, `normal` of unit length.
+    HalfSpace { point: [f64; 3], normal: [f64; 3] },
+}
+
+impl Anchor {
+    /// True when lattice point `p` (voxel coordinates) is held by this
+    /// anchor. Points on the boundary are held.
+    pub fn holds(&self, p: [f64; 3]) -> bool {
+        match *self {
+            Anchor::Box { min, max } => (0..3).all(|a| p[a] >= min[a] && p[a] <= max[a]),
+            Anchor::HalfSpace { point, normal } => {
+                (0..3).map(|a| (p[a] - point[a]) * normal[a]).sum::<f64>() <= 1e-9
+            }
+        }
+    }
+}
+
+/// Capacity reserved at start-up, as multiples of the initial counts
+/// (each in `1.0..=64.0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capacity {
+    pub elements: f64,
+    pub vertices: f64,
+}
+
+/// Reads and checks the scene file at `path`. Relative paths inside it
+/// (a `label_file`) are taken from the scene file's directory.
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    let src = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    parse(&src, path, path.parent())
+}
+
+/// The embedded default scene.
+pub fn default_scene() -> Scene {
+    parse(DEFAULT_SCENE, Path::new(DEFAULT_SCENE_NAME), None)
+        .expect("the embedded default scene is valid (checked by a test)")
+}
+
+/// Parses and checks scene text. `file` names it in errors and gives the
+/// default scene name; `dir` is where relative paths are resolved.
+pub fn parse(src: &str, file: &Path, dir: Option<&Path>) -> Result<Scene, SceneError> {
+    let raw = parse_raw(src, file)?;
+    resolve::resolve(&resolve::Ctx { src, file, dir }, raw)
+}
+
+fn parse_raw(src: &str, file: &Path) -> Result<raw::SceneFile, SceneError> {
+    let opts = ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let at = |span: ron::error::Span| Location {
+        file: file.to_path_buf(),
+        line: span.start.line,
+        col: span.start.col,
+    };
+    let mut de = ron::Deserializer::from_str_with_options(src, &opts).map_err(|e| {
+        SceneError::Parse {
+            at: at(e.span),
+            path: String::new(),
+            message: e.code.to_string(),
+        }
+    })?;
+    let value: raw::SceneFile = match serde_path_to_error::deserialize(&mut de) {
+        Ok(v) => v,
+        Err(e) => {
+            let path = key_path(e.path());
+            let code = e.into_inner();
+            let spanned = de.span_error(code);
+            return Err(SceneError::Parse {
+                at: at(spanned.span),
+                path,
+                message: spanned.code.to_string(),
+            });
+        }
+    };
+    de.end().map_err(|code| {
+        let spanned = de.span_error(code);
+        SceneError::Parse {
+            at: at(spanned.span),
+            path: String::new(),
+            message: format!("{} after the scene", spanned.code),
+        }
+    })?;
+    Ok(value)
+}
+
+/// serde_path_to_error's path in our notation (enum variants are left out:
+/// the text shows them).
+fn key_path(p: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let segs: Vec<locate::Seg> = p
+        .iter()
+        .filter_map(|s| match s {
+            Segment::Map { key } => Some(locate::Seg::Key(key.clone())),
+            Segment::Seq { index } => Some(locate::Seg::Index(*index)),
+            Segment::Enum { .. } | Segment::Unknown => None,
+        })
+        .collect();
+    locate::display(&segs)
+}

@@ -1,0 +1,180 @@
+//! What a scene file says: plain serde types, one per RON struct, with the
+//! defaults a user may leave out. Nothing here is validated; see
+//! [`super::resolve`] for the step that turns a [`SceneFile`] into a
+//! [`super::Scene`] that cannot be invalid.
+
+use serde::Deserialize;
+
+/// The whole scene file (`configs/scenes/*.ron`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Scene")]
+pub struct SceneFile {
+    /// Scene name; also the default IPC prefix (default: the file's stem).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Units of every coordinate and length in shapes, regions and anchors
+    /// (default: `Voxels`).
+    #[serde(default)]
+    pub units: Units,
+    /// The tissue volume.
+    pub volume: VolumeFile,
+    /// The tissue's material (default: see [`MaterialFile`]).
+    #[serde(default)]
+    pub material: MaterialFile,
+    /// Parts of the volume made of another material, applied in order
+    /// (default: none).
+    #[serde(default)]
+    pub regions: Vec<RegionFile>,
+    /// Regions whose vertices are held fixed (default: none).
+    #[serde(default)]
+    pub anchors: Vec<AnchorFile>,
+    /// Element layout options.
+    #[serde(default)]
+    pub layout: LayoutFile,
+}
+
+/// Units of coordinates in shapes, regions and anchors.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+pub enum Units {
+    /// Voxel coordinates: voxel `(i, j, k)` spans `[i, i+1)` on each axis.
+    #[default]
+    Voxels,
+    /// Metres from the grid's corner: divided by `voxel_size`.
+    Metres,
+}
+
+/// The occupancy grid: shapes on a grid of given size, or a label volume,
+/// or a label volume with shapes applied on top.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Volume")]
+pub struct VolumeFile {
+    /// Edge length of one (cubic) voxel in metres. Required unless
+    /// `label_file` gives it.
+    #[serde(default)]
+    pub voxel_size: Option<f64>,
+    /// Grid size in voxels `(nx, ny, nz)`. Required unless `label_file`
+    /// gives it; if both, they must agree.
+    #[serde(default)]
+    pub dims: Option<[i64; 3]>,
+    /// NIfTI-1 label volume (`.nii` or `.nii.gz`), relative to the scene
+    /// file (default: none).
+    #[serde(default)]
+    pub label_file: Option<String>,
+    /// Label values that count as tissue (default: every non-zero label).
+    #[serde(default)]
+    pub labels: Option<Vec<i64>>,
+    /// Shapes added to or subtracted from the volume, in order
+    /// (default: none).
+    #[serde(default)]
+    pub shapes: Vec<ShapeOp>,
+}
+
+/// One step of the volume's construction.
+#[derive(Debug, Clone, Deserialize)]
+pub enum ShapeOp {
+    /// Mark the voxels whose centre lies in the shape as tissue.
+    Add(ShapeFile),
+    /// Clear the voxels whose centre lies in the shape.
+    Subtract(ShapeFile),
+}
+
+/// A solid; a voxel belongs to it when the voxel's centre does.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ShapeFile {
+    /// Axis-aligned box, `min <= p <= max`.
+    Box { min: [f64; 3], max: [f64; 3] },
+    /// Ball.
+    Sphere { center: [f64; 3], radius: f64 },
+    /// Axis-aligned ellipsoid.
+    Ellipsoid { center: [f64; 3], radii: [f64; 3] },
+    /// Solid cylinder between the centres of its two end discs.
+    Cylinder { a: [f64; 3], b: [f64; 3], radius: f64 },
+    /// Segment `a`–`b` swept by a ball.
+    Capsule { a: [f64; 3], b: [f64; 3], radius: f64 },
+}
+
+/// Material constants. The model issue gives their exact use in the step.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Material")]
+pub struct MaterialFile {
+    /// Restoring stiffness `k` per vertex, N/m (default: `500.0`).
+    pub stiffness: f64,
+    /// Velocity damping rate, 1/s (default: `5.0`).
+    pub damping: f64,
+    /// Mass density, kg/m³ (default: `1000.0`).
+    pub density: f64,
+    /// Force across a face connection above which it tears, N
+    /// (default: `1.0`).
+    pub separation_threshold: f64,
+}
+
+impl Default for MaterialFile {
+    fn default() -> Self {
+        Self {
+            stiffness: 500.0,
+            damping: 5.0,
+            density: 1000.0,
+            separation_threshold: 1.0,
+        }
+    }
+}
+
+/// A material patch: every key left out keeps the scene material's value.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Material")]
+pub struct MaterialPatch {
+    pub stiffness: Option<f64>,
+    pub damping: Option<f64>,
+    pub density: Option<f64>,
+    pub separation_threshold: Option<f64>,
+}
+
+/// Tissue inside `shape` is made of `material`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Region")]
+pub struct RegionFile {
+    pub shape: ShapeFile,
+    #[serde(default)]
+    pub material: MaterialPatch,
+}
+
+/// Vertices inside an anchor are held fixed.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum AnchorFile {
+    /// Axis-aligned box, `min <= p <= max` (boundary included).
+    Box { min: [f64; 3], max: [f64; 3] },
+    /// Every point `p` with `(p - point) · normal <= 0`.
+    HalfSpace { point: [f64; 3], normal: [f64; 3] },
+}
+
+/// Layout options.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Layout")]
+pub struct LayoutFile {
+    /// Deepest element level (default: the deepest the grid allows,
+    /// `floor(log2(max(dims)))`).
+    pub max_level: Option<i64>,
+    /// Room reserved for topology change.
+    pub capacity: CapacityFile,
+}
+
+/// Capacity reserved at start-up, as multiples of the initial counts.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Capacity")]
+pub struct CapacityFile {
+    /// Elements reserved, × the initial element count (default: `2.0`).
+    pub elements: f64,
+    /// Vertices reserved, × the initial vertex count (default: `2.0`).
+    pub vertices: f64,
+}
+
+impl Default for CapacityFile {
+    fn default() -> Self {
+        Self {
+            elements: 2.0,
+            vertices: 2.0,
+        }
+    }
+}

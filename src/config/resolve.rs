@@ -1,0 +1,391 @@
+//! From what a scene file says ([`SceneFile`]) to what is valid
+//! ([`Scene`]): every value checked, shapes converted to voxel
+//! coordinates, and the volume rasterised.
+
+use std::path::{Path, PathBuf};
+
+use super::error::{Location, SceneError};
+use super::locate::{self, Seg};
+use super::raw::{
+    AnchorFile, MaterialFile, MaterialPatch, SceneFile, ShapeFile, ShapeOp, Units, VolumeFile,
+};
+use super::{Anchor, Capacity, Material, Scene};
+use crate::volume::{self, EMPTY, MAX_DIM, MAX_VOXELS, Shape, VoxelGrid};
+
+/// Largest number of materials: the scene's plus one per region.
+pub const MAX_MATERIALS: usize = 255;
+
+/// Context for errors: the text and the name of the file being resolved.
+pub(super) struct Ctx<'a> {
+    pub src: &'a str,
+    pub file: &'a Path,
+    /// Directory that relative paths in the scene are resolved against.
+    pub dir: Option<&'a Path>,
+}
+
+/// A key path under construction.
+#[derive(Clone, Default)]
+struct P(Vec<Seg>);
+
+impl P {
+    fn k(&self, key: &str) -> P {
+        let mut v = self.0.clone();
+        v.push(Seg::Key(key.into()));
+        P(v)
+    }
+    fn i(&self, index: usize) -> P {
+        let mut v = self.0.clone();
+        v.push(Seg::Index(index));
+        P(v)
+    }
+}
+
+impl Ctx<'_> {
+    fn invalid(&self, path: &P, message: impl Into<String>) -> SceneError {
+        let (line, col) = locate::locate(self.src, &path.0);
+        SceneError::Invalid {
+            at: Location {
+                file: self.file.to_path_buf(),
+                line,
+                col,
+            },
+            path: locate::display(&path.0),
+            message: message.into(),
+        }
+    }
+
+    fn positive(&self, path: &P, v: f64, what: &str) -> Result<f64, SceneError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.invalid(path, format!("{what} must be a positive finite number, got {v}")))
+        }
+    }
+
+    fn non_negative(&self, path: &P, v: f64, what: &str) -> Result<f64, SceneError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.invalid(path, format!("{what} must be a finite number >= 0, got {v}")))
+        }
+    }
+
+    fn point(&self, path: &P, v: [f64; 3]) -> Result<[f64; 3], SceneError> {
+        for (a, x) in v.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(self.invalid(&path.i(a), format!("coordinates must be finite, got {x}")));
+            }
+        }
+        Ok(v)
+    }
+}
+
+/// Checks a parsed scene file and builds its volume.
+pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, SceneError> {
+    let root = P::default();
+    let name = match f.name {
+        Some(n) if n.trim().is_empty() => {
+            return Err(ctx.invalid(&root.k("name"), "the name must not be empty"));
+        }
+        Some(n) => n,
+        None => ctx
+            .file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "scene".into()),
+    };
+    let vol = root.k("volume");
+    let (dims, voxel_size, label) = grid_shape(ctx, &vol, &f.volume)?;
+    // Voxel coordinates = metres / voxel size.
+    let scale = match f.units {
+        Units::Voxels => 1.0,
+        Units::Metres => 1.0 / voxel_size,
+    };
+
+    let base = material(ctx, &root.k("material"), &f.material)?;
+    if f.regions.len() + 1 > MAX_MATERIALS {
+        return Err(ctx.invalid(
+            &root.k("regions"),
+            format!("at most {} regions, got {}", MAX_MATERIALS - 1, f.regions.len()),
+        ));
+    }
+    let mut materials = vec![base];
+    let mut region_shapes = Vec::with_capacity(f.regions.len());
+    for (i, r) in f.regions.iter().enumerate() {
+        let p = root.k("regions").i(i);
+        region_shapes.push(shape(ctx, &p.k("shape"), &r.shape)?.scaled(scale));
+        materials.push(patch(ctx, &p.k("material"), &base, &r.material)?);
+    }
+
+    let mut shapes = Vec::with_capacity(f.volume.shapes.len());
+    for (i, op) in f.volume.shapes.iter().enumerate() {
+        let p = vol.k("shapes").i(i);
+        let (add, s) = match op {
+            ShapeOp::Add(s) => (true, s),
+            ShapeOp::Subtract(s) => (false, s),
+        };
+        shapes.push((add, shape(ctx, &p, s)?.scaled(scale)));
+    }
+    if label.is_none() && shapes.is_empty() {
+        return Err(ctx.invalid(
+            &vol,
+            "the volume needs `shapes`, a `label_file`, or both; it has neither",
+        ));
+    }
+
+    let mut anchors = Vec::with_capacity(f.anchors.len());
+    for (i, a) in f.anchors.iter().enumerate() {
+        anchors.push(anchor(ctx, &root.k("anchors").i(i), a, scale)?);
+    }
+
+    let deepest = deepest_level(dims);
+    let max_level = match f.layout.max_level {
+        None => deepest,
+        Some(l) if (0..=deepest as i64).contains(&l) => l as u8,
+        Some(l) => {
+            return Err(ctx.invalid(
+                &root.k("layout").k("max_level"),
+                format!(
+                    "level {l} is too deep for a {}×{}×{} grid: allowed 0..={deepest} \
+                     (a level-l block is 2^l voxels a side)",
+                    dims[0], dims[1], dims[2]
+                ),
+            ));
+        }
+    };
+    let cap = root.k("layout").k("capacity");
+    let capacity = Capacity {
+        elements: factor(ctx, &cap.k("elements"), f.layout.capacity.elements)?,
+        vertices: factor(ctx, &cap.k("vertices"), f.layout.capacity.vertices)?,
+    };
+
+    // Rasterise: label volume first, then shapes in order, then regions.
+    let mut grid = VoxelGrid::new(dims, voxel_size);
+    if let Some((path, labels)) = &label {
+        volume::read_label_volume(path, labels.as_deref(), &mut grid)
+            .map_err(|e| ctx.invalid(&vol.k("label_file"), format!("{}: {e}", path.display())))?;
+    }
+    for (add, s) in &shapes {
+        let code = if *add { 1 } else { EMPTY };
+        grid.paint(s, |_| code);
+    }
+    for (i, s) in region_shapes.iter().enumerate() {
+        let code = (i + 2) as u8;
+        grid.paint(s, |c| if c == EMPTY { EMPTY } else { code });
+    }
+    if grid.occupied_count() == 0 {
+        return Err(ctx.invalid(
+            &vol,
+            "the volume has no tissue voxel: no voxel centre lies in the added shapes \
+             (or the label file has none of the given labels)",
+        ));
+    }
+
+    Ok(Scene {
+        name,
+        file: ctx.file.to_path_buf(),
+        grid,
+        materials,
+        anchors,
+        max_level,
+        capacity,
+    })
+}
+
+/// The deepest level whose blocks fit in a grid of `dims`:
+/// `floor(log2(max(dims)))`.
+pub fn deepest_level(dims: [u32; 3]) -> u8 {
+    let m = dims.iter().copied().max().unwrap_or(1).max(1);
+    (31 - m.leading_zeros()) as u8
+}
+
+type LabelSource = Option<(PathBuf, Option<Vec<i64>>)>;
+
+fn grid_shape(
+    ctx: &Ctx,
+    vol: &P,
+    v: &VolumeFile,
+) -> Result<([u32; 3], f64, LabelSource), SceneError> {
+    let dims_given = match v.dims {
+        Some(d) => {
+            for (a, &n) in d.iter().enumerate() {
+                if !(1..=MAX_DIM as i64).contains(&n) {
+                    return Err(ctx.invalid(
+                        &vol.k("dims").i(a),
+                        format!("a grid dimension must be in 1..={MAX_DIM} voxels, got {n}"),
+                    ));
+                }
+            }
+            let d = d.map(|n| n as u32);
+            let total: u64 = d.iter().map(|&n| n as u64).product();
+            if total > MAX_VOXELS {
+                return Err(ctx.invalid(
+                    &vol.k("dims"),
+                    format!("the grid has {total} voxels; at most {MAX_VOXELS} are allowed"),
+                ));
+            }
+            Some(d)
+        }
+        None => None,
+    };
+    let size_given = match v.voxel_size {
+        Some(s) => Some(ctx.positive(&vol.k("voxel_size"), s, "the voxel size (metres)")?),
+        None => None,
+    };
+    if let Some(labels) = &v.labels {
+        if labels.is_empty() {
+            return Err(ctx.invalid(
+                &vol.k("labels"),
+                "give at least one label value, or leave `labels` out for every non-zero label",
+            ));
+        }
+        if v.label_file.is_none() {
+            return Err(ctx.invalid(&vol.k("labels"), "`labels` needs a `label_file`"));
+        }
+    }
+    let Some(file) = &v.label_file else {
+        let dims = dims_given.ok_or_else(|| {
+            ctx.invalid(vol, "`dims` is required when there is no `label_file`")
+        })?;
+        let size = size_given.ok_or_else(|| {
+            ctx.invalid(vol, "`voxel_size` is required when there is no `label_file`")
+        })?;
+        return Ok((dims, size, None));
+    };
+    let path = match ctx.dir {
+        Some(d) if Path::new(file).is_relative() => d.join(file),
+        _ => PathBuf::from(file),
+    };
+    let lf = vol.k("label_file");
+    let header = volume::read_label_header(&path)
+        .map_err(|e| ctx.invalid(&lf, format!("{}: {e}", path.display())))?;
+    if let Some(d) = dims_given
+        && d != header.dims
+    {
+        return Err(ctx.invalid(
+            &vol.k("dims"),
+            format!("`dims` is {d:?} but the label file is {:?} voxels", header.dims),
+        ));
+    }
+    let size = match (size_given, header.voxel_size) {
+        (Some(s), _) => s,
+        (None, Some(s)) => s,
+        (None, None) => {
+            return Err(ctx.invalid(
+                &lf,
+                format!(
+                    "the label file's voxels are not cubic with known units (pixdim {:?}); \
+                     give `voxel_size` in metres",
+                    header.pixdim
+                ),
+            ));
+        }
+    };
+    Ok((header.dims, size, Some((path, v.labels.clone()))))
+}
+
+fn shape(ctx: &Ctx, p: &P, s: &ShapeFile) -> Result<Shape, SceneError> {
+    Ok(match *s {
+        ShapeFile::Box { min, max } => {
+            let (min, max) = (ctx.point(&p.k("min"), min)?, ctx.point(&p.k("max"), max)?);
+            if let Some(a) = (0..3).find(|&a| max[a] <= min[a]) {
+                return Err(ctx.invalid(
+                    &p.k("max").i(a),
+                    format!("a box needs max > min on every axis; axis {a}: {} <= {}", max[a], min[a]),
+                ));
+            }
+            Shape::Box { min, max }
+        }
+        ShapeFile::Sphere { center, radius } => Shape::Sphere {
+            center: ctx.point(&p.k("center"), center)?,
+            radius: ctx.positive(&p.k("radius"), radius, "the radius")?,
+        },
+        ShapeFile::Ellipsoid { center, radii } => {
+            let r = p.k("radii");
+            Shape::Ellipsoid {
+                center: ctx.point(&p.k("center"), center)?,
+                radii: [
+                    ctx.positive(&r.i(0), radii[0], "a radius")?,
+                    ctx.positive(&r.i(1), radii[1], "a radius")?,
+                    ctx.positive(&r.i(2), radii[2], "a radius")?,
+                ],
+            }
+        }
+        ShapeFile::Cylinder { a, b, radius } | ShapeFile::Capsule { a, b, radius } => {
+            let (a, b) = (ctx.point(&p.k("a"), a)?, ctx.point(&p.k("b"), b)?);
+            if a == b {
+                return Err(ctx.invalid(&p.k("b"), "the end points `a` and `b` must differ"));
+            }
+            let radius = ctx.positive(&p.k("radius"), radius, "the radius")?;
+            if matches!(s, ShapeFile::Cylinder { .. }) {
+                Shape::Cylinder { a, b, radius }
+            } else {
+                Shape::Capsule { a, b, radius }
+            }
+        }
+    })
+}
+
+fn material(ctx: &Ctx, p: &P, m: &MaterialFile) -> Result<Material, SceneError> {
+    Ok(Material {
+        stiffness: ctx.positive(&p.k("stiffness"), m.stiffness, "the stiffness (N/m)")?,
+        damping: ctx.non_negative(&p.k("damping"), m.damping, "the damping (1/s)")?,
+        density: ctx.positive(&p.k("density"), m.density, "the density (kg/m³)")?,
+        separation_threshold: ctx.positive(
+            &p.k("separation_threshold"),
+            m.separation_threshold,
+            "the separation threshold (N)",
+        )?,
+    })
+}
+
+fn patch(ctx: &Ctx, p: &P, base: &Material, m: &MaterialPatch) -> Result<Material, SceneError> {
+    material(
+        ctx,
+        p,
+        &MaterialFile {
+            stiffness: m.stiffness.unwrap_or(base.stiffness),
+            damping: m.damping.unwrap_or(base.damping),
+            density: m.density.unwrap_or(base.density),
+            separation_threshold: m.separation_threshold.unwrap_or(base.separation_threshold),
+        },
+    )
+}
+
+fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, SceneError> {
+    Ok(match *a {
+        AnchorFile::Box { min, max } => {
+            let (min, max) = (ctx.point(&p.k("min"), min)?, ctx.point(&p.k("max"), max)?);
+            if let Some(ax) = (0..3).find(|&ax| max[ax] < min[ax]) {
+                return Err(ctx.invalid(
+                    &p.k("max").i(ax),
+                    format!("an anchor box needs max >= min; axis {ax}: {} < {}", max[ax], min[ax]),
+                ));
+            }
+            Anchor::Box {
+                min: min.map(|x| x * scale),
+                max: max.map(|x| x * scale),
+            }
+        }
+        AnchorFile::HalfSpace { point, normal } => {
+            let point = ctx.point(&p.k("point"), point)?;
+            let normal = ctx.point(&p.k("normal"), normal)?;
+            let len = normal.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(len > 0.0 && len.is_finite()) {
+                return Err(ctx.invalid(&p.k("normal"), "the normal must be a non-zero vector"));
+            }
+            Anchor::HalfSpace {
+                point: point.map(|x| x * scale),
+                normal: normal.map(|x| x / len),
+            }
+        }
+    })
+}
+
+fn factor(ctx: &Ctx, p: &P, v: f64) -> Result<f64, SceneError> {
+    if v.is_finite() && (1.0..=64.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(ctx.invalid(p, format!("a capacity factor must be in 1.0..=64.0, got {v}")))
+    }
+}

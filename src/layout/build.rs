@@ -1,0 +1,226 @@
+//! Building a [`Layout`] from a voxel grid: the level field, then elements
+//! and the LUT in one scan of the voxels, then corners, vertices and the
+//! element-vertex lists, then masses and anchors.
+
+use super::corners::{corner_bits, point_of_bit};
+use super::levels::level_field;
+use super::lut::{Lut, NONE};
+use super::{ElementsAt, Layout, WHOLE, octant};
+use crate::config::{Anchor, Capacity, Scene};
+use crate::volume::{EMPTY, VoxelGrid};
+
+/// What a layout needs besides the grid.
+#[derive(Debug, Clone)]
+pub struct BuildOptions {
+    /// Deepest element level (0 gives the full voxel model).
+    pub max_level: u8,
+    /// Density per material index, kg/m³.
+    pub densities: Vec<f64>,
+    /// Vertices inside any of these are fixed.
+    pub anchors: Vec<Anchor>,
+    /// Room reserved for later topology change.
+    pub capacity: Capacity,
+}
+
+impl BuildOptions {
+    /// The options a scene gives.
+    pub fn from_scene(scene: &Scene) -> Self {
+        Self {
+            max_level: scene.max_level,
+            densities: scene.materials.iter().map(|m| m.density).collect(),
+            anchors: scene.anchors.clone(),
+            capacity: scene.capacity,
+        }
+    }
+
+    /// Deepest level `max_level`, one material of density 1000 kg/m³, no
+    /// anchors, no extra capacity (for tests and generated volumes).
+    pub fn plain(max_level: u8) -> Self {
+        Self {
+            max_level,
+            densities: vec![1000.0],
+            anchors: Vec::new(),
+            capacity: Capacity {
+                elements: 1.0,
+                vertices: 1.0,
+            },
+        }
+    }
+}
+
+/// The gradational layout of `grid`. `opts.max_level` must not exceed
+/// [`crate::config::deepest_level`] of the grid (the scene loader checks
+/// this) and every material code in the grid needs a density.
+pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
+    let dims = grid.dims();
+    let top = opts.max_level;
+    let (lam, rounds) = level_field(grid, top);
+    let occupied = grid.occupied_count();
+    let mut lut = Lut::new(dims, top);
+
+    // Elements: one per level-0 voxel, one per block with kept octants.
+    let guess = (occupied / 8).max(16);
+    let reserve = |n: usize, f: f64| (n as f64 * f).ceil() as usize;
+    let mut l = Layout {
+        dims,
+        voxel_size: grid.voxel_size(),
+        max_level: top,
+        level: Vec::with_capacity(guess),
+        mask: Vec::with_capacity(guess),
+        block: Vec::with_capacity(guess),
+        material: Vec::with_capacity(guess),
+        element_mass: Vec::with_capacity(guess),
+        vert_start: Vec::new(),
+        vert_list: Vec::new(),
+        position: Vec::new(),
+        vertex_mass: Vec::new(),
+        fixed: Vec::new(),
+        lut: Lut::new([0; 3], 0),
+        rounds,
+    };
+    let voxel_volume = grid.voxel_size().powi(3);
+    let cells = grid.cells();
+    let [nx, ny, nz] = dims;
+    let mut v = 0usize;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let c = cells[v];
+                if c != EMPTY {
+                    let p = [i, j, k];
+                    let lv = lam[v];
+                    let b = p.map(|x| x >> lv);
+                    let e = match lut.layer(lv).get(b) {
+                        Some(e) => e,
+                        None => {
+                            let e = l.level.len() as u32;
+                            l.level.push(lv);
+                            l.mask.push(if lv == 0 { WHOLE } else { 0 });
+                            l.block.push(b);
+                            l.material.push(c - 1);
+                            l.element_mass.push(0.0);
+                            lut.layer_mut(lv).set(b, e);
+                            e
+                        }
+                    } as usize;
+                    if lv > 0 {
+                        l.mask[e] |= 1 << octant(p, lv as u32);
+                    }
+                    l.element_mass[e] += opts.densities[(c - 1) as usize] * voxel_volume;
+                }
+                v += 1;
+            }
+        }
+    }
+    let ne = l.level.len();
+    let ecap = reserve(ne, opts.capacity.elements);
+    for vec in [&mut l.level, &mut l.mask] {
+        vec.reserve_exact(ecap.saturating_sub(vec.len()));
+    }
+    l.block.reserve_exact(ecap.saturating_sub(ne));
+    l.material.reserve_exact(ecap.saturating_sub(ne));
+    l.element_mass.reserve_exact(ecap.saturating_sub(ne));
+
+    // Corners of every element mark the vertex grid.
+    for e in 0..ne {
+        let (lv, b) = (l.level[e] as u32, l.block[e]);
+        if lv == 0 {
+            for d in 0..8u32 {
+                lut.set_vertex([b[0] + (d & 1), b[1] + ((d >> 1) & 1), b[2] + (d >> 2)], 0);
+            }
+        } else {
+            let h = 1u32 << (lv - 1);
+            let mut bits = corner_bits(l.mask[e]);
+            while bits != 0 {
+                let q = point_of_bit(bits.trailing_zeros());
+                bits &= bits - 1;
+                lut.set_vertex([0, 1, 2].map(|a| (b[a] << lv) + q[a] * h), 0);
+            }
+        }
+    }
+    // Number the vertices in lattice order.
+    let [lx, ly, _] = lut.lattice_dims();
+    let mut marked = Vec::new();
+    for (idx, &m) in lut.vertex_grid().iter().enumerate() {
+        if m != NONE {
+            let (x, r) = (idx as u32 % lx, idx as u32 / lx);
+            marked.push([x, r % ly, r / ly]);
+        }
+    }
+    let nv = marked.len();
+    let vcap = reserve(nv, opts.capacity.vertices);
+    l.position = Vec::with_capacity(vcap);
+    for (id, &p) in marked.iter().enumerate() {
+        lut.set_vertex(p, id as u32);
+        l.position.push(p);
+    }
+    drop(marked);
+
+    // Element-vertex lists (CSR), filled in vertex order so each is sorted.
+    let around = |p: [u32; 3]| {
+        let mut out = ElementsAt::default();
+        for d in 0..8u32 {
+            let off = [d & 1, (d >> 1) & 1, d >> 2];
+            if (0..3).any(|a| p[a] < off[a] || p[a] - off[a] >= dims[a]) {
+                continue;
+            }
+            let q = [p[0] - off[0], p[1] - off[1], p[2] - off[2]];
+            let vi = grid.index(q);
+            if cells[vi] != EMPTY {
+                let lv = lam[vi];
+                if let Some(e) = lut.layer(lv).get(q.map(|x| x >> lv)) {
+                    out.push(e);
+                }
+            }
+        }
+        out
+    };
+    let mut count = vec![0u32; ne + 1];
+    for &p in &l.position {
+        for &e in around(p).as_slice() {
+            count[e as usize + 1] += 1;
+        }
+    }
+    for e in 0..ne {
+        count[e + 1] += count[e];
+    }
+    let mut fill = count.clone();
+    let mut list = vec![0u32; count[ne] as usize];
+    for (vid, &p) in l.position.iter().enumerate() {
+        for &e in around(p).as_slice() {
+            list[fill[e as usize] as usize] = vid as u32;
+            fill[e as usize] += 1;
+        }
+    }
+    l.vert_start = count;
+    l.vert_list = list;
+
+    // Masses: each element's mass shared equally by its vertices.
+    l.vertex_mass = Vec::with_capacity(vcap);
+    l.vertex_mass.resize(nv, 0.0);
+    for e in 0..ne {
+        let vs = &l.vert_list[l.vert_start[e] as usize..l.vert_start[e + 1] as usize];
+        let share = l.element_mass[e] / vs.len() as f64;
+        for &v in vs {
+            l.vertex_mass[v as usize] += share;
+        }
+    }
+    l.fixed = Vec::with_capacity(vcap);
+    l.fixed.extend(l.position.iter().map(|p| {
+        let q = p.map(|x| x as f64);
+        opts.anchors.iter().any(|a| a.holds(q))
+    }));
+    l.lut = lut;
+    l
+}
+
+/// The full voxel model of `grid`: every tissue voxel its own element.
+pub fn build_voxel_model(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
+    build(
+        grid,
+        &BuildOptions {
+            max_level: 0,
+            ..opts.clone()
+        },
+    )
+}

@@ -1,0 +1,226 @@
+//! The invariants every layout must keep, each checked from the data
+//! without trusting how it was built.
+
+use serde::Serialize;
+
+use super::{ElementId, Layout, WHOLE};
+use crate::volume::VoxelGrid;
+
+/// Result of each invariant (`true`: holds).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Invariants {
+    /// Every tissue voxel is held by exactly one element (probing every
+    /// LUT layer), no empty voxel by any, and every element is found in
+    /// its own LUT block.
+    pub coverage: bool,
+    /// Face-neighbour voxels' element levels differ by at most one.
+    pub gradation: bool,
+    /// Every voxel exposed through a face (to empty space or the grid's
+    /// edge) is held by a level-0 element.
+    pub surface_level0: bool,
+    /// No vertex lies on an element's closed boundary without being in its
+    /// vertex list, and every listed vertex lies on that boundary.
+    pub conformity: bool,
+    /// The vertex masses sum to density × tissue volume (relative error
+    /// at most 1e-9).
+    pub mass: bool,
+}
+
+impl Invariants {
+    /// True when every invariant holds.
+    pub fn all(&self) -> bool {
+        self.coverage && self.gradation && self.surface_level0 && self.conformity && self.mass
+    }
+
+    /// `(name, holds)` for each invariant, in the documented order.
+    pub fn named(&self) -> [(&'static str, bool); 5] {
+        [
+            ("coverage", self.coverage),
+            ("gradation", self.gradation),
+            ("surface_level0", self.surface_level0),
+            ("conformity", self.conformity),
+            ("mass", self.mass),
+        ]
+    }
+}
+
+/// Checks `layout` against the grid it was built from. `densities` are
+/// per material index, kg/m³.
+pub fn validate(layout: &Layout, grid: &VoxelGrid, densities: &[f64]) -> Invariants {
+    let (coverage, owner_level) = coverage(layout, grid);
+    let (gradation, surface_level0) = levels(grid, &owner_level);
+    Invariants {
+        coverage,
+        gradation,
+        surface_level0,
+        conformity: conformity(layout),
+        mass: mass(layout, grid, densities),
+    }
+}
+
+const NO_OWNER: u8 = u8::MAX;
+
+/// Coverage, and the level of each voxel's element ([`NO_OWNER`] for
+/// empty or doubly covered voxels).
+fn coverage(layout: &Layout, grid: &VoxelGrid) -> (bool, Vec<u8>) {
+    let mut ok = true;
+    let mut owner = vec![NO_OWNER; grid.len()];
+    let [nx, ny, nz] = grid.dims();
+    let mut v = 0;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let p = [i, j, k];
+                let mut holders = 0;
+                let mut level = NO_OWNER;
+                for l in 0..layout.lut.levels() as u8 {
+                    if let Some(e) = layout.lut.layer(l).get(p.map(|x| x >> l))
+                        && layout.contains(e, p)
+                    {
+                        holders += 1;
+                        level = l;
+                    }
+                }
+                let tissue = grid.cells()[v] != crate::volume::EMPTY;
+                ok &= holders == usize::from(tissue);
+                if holders == 1 {
+                    owner[v] = level;
+                }
+                v += 1;
+            }
+        }
+    }
+    for e in 0..layout.element_count() as ElementId {
+        let l = layout.level(e);
+        ok &= l <= layout.max_level
+            && layout.lut.layer(l).get(layout.block(e)) == Some(e)
+            && (l > 0 || layout.mask(e) == WHOLE)
+            && layout.mask(e) != 0;
+    }
+    (ok, owner)
+}
+
+/// Gradation and surface-level-0, from the per-voxel owner levels.
+fn levels(grid: &VoxelGrid, owner: &[u8]) -> (bool, bool) {
+    let [nx, ny, nz] = grid.dims().map(|d| d as i64);
+    let (mut gradation, mut surface) = (true, true);
+    let idx = |p: [i64; 3]| (p[0] + nx * (p[1] + ny * p[2])) as usize;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let p = [i, j, k];
+                if !grid.occupied(p) {
+                    continue;
+                }
+                let lv = owner[idx(p)];
+                for a in 0..3 {
+                    for s in [-1i64, 1] {
+                        let mut q = p;
+                        q[a] += s;
+                        if !grid.occupied(q) {
+                            surface &= lv == 0;
+                        } else if s == 1 {
+                            let lq = owner[idx(q)];
+                            gradation &= lv != NO_OWNER && lq != NO_OWNER && lv.abs_diff(lq) <= 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (gradation, surface)
+}
+
+/// Conformity: walk every element's boundary faces lattice point by
+/// lattice point; each point that is a vertex must be in the element's
+/// list. Then each listed vertex must lie on the boundary.
+fn conformity(layout: &Layout) -> bool {
+    for e in 0..layout.element_count() as ElementId {
+        let list = layout.vertices(e);
+        let mut ok = true;
+        for_each_boundary_point(layout, e, |p| {
+            if let Some(v) = layout.lut.vertex_at(p) {
+                ok &= list.binary_search(&v).is_ok();
+            }
+        });
+        ok &= list.len() >= 8;
+        ok &= list
+            .iter()
+            .all(|&v| on_boundary(layout, e, layout.position(v)));
+        if !ok {
+            return false;
+        }
+    }
+    true
+}
+
+/// True when lattice point `p` lies on the closed boundary of `e`: some
+/// but not all of the eight voxels around it belong to `e`.
+fn on_boundary(layout: &Layout, e: ElementId, p: [u32; 3]) -> bool {
+    let mut inside = 0;
+    for d in 0..8u32 {
+        let off = [d & 1, (d >> 1) & 1, d >> 2];
+        if (0..3).all(|a| p[a] >= off[a])
+            && layout.contains(e, [p[0] - off[0], p[1] - off[1], p[2] - off[2]])
+        {
+            inside += 1;
+        }
+    }
+    (1..8).contains(&inside)
+}
+
+/// Calls `f` on every lattice point of every boundary face of `e` (points
+/// on edges more than once).
+fn for_each_boundary_point(layout: &Layout, e: ElementId, mut f: impl FnMut([u32; 3])) {
+    let l = layout.level(e) as u32;
+    let b = layout.block(e);
+    let (cells, side): (Vec<[u32; 3]>, u32) = if l == 0 {
+        (vec![[0; 3]], 1)
+    } else {
+        let m = layout.mask(e);
+        let kept = (0..8u32)
+            .filter(|o| m & (1 << o) != 0)
+            .map(|o| [o & 1, (o >> 1) & 1, o >> 2])
+            .collect();
+        (kept, 1 << (l - 1))
+    };
+    let origin = b.map(|x| x << l);
+    let kept = |c: [i64; 3]| {
+        c.iter().all(|&x| (0..2).contains(&x))
+            && cells.contains(&[c[0] as u32, c[1] as u32, c[2] as u32])
+            && (l > 0 || c == [0, 0, 0])
+    };
+    for c in &cells {
+        for a in 0..3 {
+            for s in [0u32, 1] {
+                let mut n = c.map(|x| x as i64);
+                n[a] += if s == 0 { -1 } else { 1 };
+                if kept(n) {
+                    continue;
+                }
+                let (u, w) = ((a + 1) % 3, (a + 2) % 3);
+                for x in 0..=side {
+                    for y in 0..=side {
+                        let mut p = [0u32; 3];
+                        p[a] = origin[a] + (c[a] + s) * side;
+                        p[u] = origin[u] + c[u] * side + x;
+                        p[w] = origin[w] + c[w] * side + y;
+                        f(p);
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn mass(layout: &Layout, grid: &VoxelGrid, densities: &[f64]) -> bool {
+    let vol = grid.voxel_size().powi(3);
+    let expected: f64 = grid
+        .cells()
+        .iter()
+        .filter(|&&c| c != crate::volume::EMPTY)
+        .map(|&c| densities[(c - 1) as usize] * vol)
+        .sum();
+    let got: f64 = layout.vertex_mass.iter().sum();
+    expected > 0.0 && ((got - expected) / expected).abs() <= 1e-9
+}

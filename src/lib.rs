@@ -1,0 +1,22 @@
+//! # grm — real-time soft tissue on the Gradational element Resolution Model
+//!
+//! The parts of the system, one folder each:
+//!
+//! - [`config`]: scene files (RON) — what they may say, how each value is
+//!   checked, and the valid [`config::Scene`] that comes out.
+//! - [`volume`]: the occupancy grid of cubic voxels, from shapes or a
+//!   NIfTI-1 label volume.
+//! - [`layout`]: the gradational element layout (paper §2.3) and its
+//!   multi-layer look-up table (§3.1), the full voxel model for comparison,
+//!   and the invariants every layout must keep.
+//!
+//! Data sits apart from the algorithms over it: a [`layout::Layout`] is
+//! plain data built once by [`layout::build`]; later stages (the elastic
+//! model, separation, reconstruction, the real-time loop) are functions
+//! over it with workspaces reserved at start-up.
+//!
+//! See `docs/` for the design of each part and the figures measured.
+
+pub mod config;
+pub mod layout;
+pub mod volume;
