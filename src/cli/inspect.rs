@@ -60,7 +60,10 @@ pub fn load(spec: Option<&str>) -> anyhow::Result<Scene> {
         let n: u32 = n
             .parse()
             .ok()
-            .filter(|n| (1..=grm::volume::MAX_DIM).contains(n) && *n as u64 * *n as u64 * *n as u64 <= grm::volume::MAX_VOXELS)
+            .filter(|n| {
+                (1..=grm::volume::MAX_DIM).contains(n)
+                    && *n as u64 * *n as u64 * *n as u64 <= grm::volume::MAX_VOXELS
+            })
             .with_context(|| format!("`{spec}`: N must be a whole number in 1..=645"))?;
         return Ok(generated(kind, n));
     }
@@ -79,7 +82,13 @@ fn generated(kind: &str, n: u32) -> Scene {
     } else {
         let mut g = VoxelGrid::new(dims, 1e-3);
         let r = n as f64 / 2.0;
-        g.paint(&Shape::Sphere { center: [r; 3], radius: r }, |_| 1);
+        g.paint(
+            &Shape::Sphere {
+                center: [r; 3],
+                radius: r,
+            },
+            |_| 1,
+        );
         g
     };
     scene.name = format!("{kind}-{n}");

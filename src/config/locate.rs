@@ -317,7 +317,10 @@ Scene(
     fn finds_nested_keys_through_wrappers() {
         assert_eq!(locate(SRC, &[key("name")]), (3, 5));
         assert_eq!(locate(SRC, &[key("volume"), key("dims")]), (5, 9));
-        assert_eq!(locate(SRC, &[key("volume"), key("dims"), Seg::Index(2)]), (5, 22));
+        assert_eq!(
+            locate(SRC, &[key("volume"), key("dims"), Seg::Index(2)]),
+            (5, 22)
+        );
         let radius = [key("volume"), key("shapes"), Seg::Index(1), key("radius")];
         assert_eq!(locate(SRC, &radius), (9, 48));
         assert_eq!(locate(SRC, &[key("layout"), key("max_level")]), (12, 14));

@@ -109,19 +109,19 @@ pub fn parse(src: &str, file: &Path, dir: Option<&Path>) -> Result<Scene, SceneE
 }
 
 fn parse_raw(src: &str, file: &Path) -> Result<raw::SceneFile, SceneError> {
-    let opts = ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let opts =
+        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
     let at = |span: ron::error::Span| Location {
         file: file.to_path_buf(),
         line: span.start.line,
         col: span.start.col,
     };
-    let mut de = ron::Deserializer::from_str_with_options(src, &opts).map_err(|e| {
-        SceneError::Parse {
+    let mut de =
+        ron::Deserializer::from_str_with_options(src, &opts).map_err(|e| SceneError::Parse {
             at: at(e.span),
             path: String::new(),
             message: e.code.to_string(),
-        }
-    })?;
+        })?;
     let value: raw::SceneFile = match serde_path_to_error::deserialize(&mut de) {
         Ok(v) => v,
         Err(e) => {

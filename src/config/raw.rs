@@ -89,9 +89,17 @@ pub enum ShapeFile {
     /// Axis-aligned ellipsoid.
     Ellipsoid { center: [f64; 3], radii: [f64; 3] },
     /// Solid cylinder between the centres of its two end discs.
-    Cylinder { a: [f64; 3], b: [f64; 3], radius: f64 },
+    Cylinder {
+        a: [f64; 3],
+        b: [f64; 3],
+        radius: f64,
+    },
     /// Segment `a`–`b` swept by a ball.
-    Capsule { a: [f64; 3], b: [f64; 3], radius: f64 },
+    Capsule {
+        a: [f64; 3],
+        b: [f64; 3],
+        radius: f64,
+    },
 }
 
 /// Material constants. The model issue gives their exact use in the step.

@@ -58,7 +58,10 @@ impl Ctx<'_> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
         } else {
-            Err(self.invalid(path, format!("{what} must be a positive finite number, got {v}")))
+            Err(self.invalid(
+                path,
+                format!("{what} must be a positive finite number, got {v}"),
+            ))
         }
     }
 
@@ -66,14 +69,19 @@ impl Ctx<'_> {
         if v.is_finite() && v >= 0.0 {
             Ok(v)
         } else {
-            Err(self.invalid(path, format!("{what} must be a finite number >= 0, got {v}")))
+            Err(self.invalid(
+                path,
+                format!("{what} must be a finite number >= 0, got {v}"),
+            ))
         }
     }
 
     fn point(&self, path: &P, v: [f64; 3]) -> Result<[f64; 3], SceneError> {
         for (a, x) in v.iter().enumerate() {
             if !x.is_finite() {
-                return Err(self.invalid(&path.i(a), format!("coordinates must be finite, got {x}")));
+                return Err(
+                    self.invalid(&path.i(a), format!("coordinates must be finite, got {x}"))
+                );
             }
         }
         Ok(v)
@@ -106,7 +114,11 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, SceneError> {
     if f.regions.len() + 1 > MAX_MATERIALS {
         return Err(ctx.invalid(
             &root.k("regions"),
-            format!("at most {} regions, got {}", MAX_MATERIALS - 1, f.regions.len()),
+            format!(
+                "at most {} regions, got {}",
+                MAX_MATERIALS - 1,
+                f.regions.len()
+            ),
         ));
     }
     let mut materials = vec![base];
@@ -244,11 +256,13 @@ fn grid_shape(
         }
     }
     let Some(file) = &v.label_file else {
-        let dims = dims_given.ok_or_else(|| {
-            ctx.invalid(vol, "`dims` is required when there is no `label_file`")
-        })?;
+        let dims = dims_given
+            .ok_or_else(|| ctx.invalid(vol, "`dims` is required when there is no `label_file`"))?;
         let size = size_given.ok_or_else(|| {
-            ctx.invalid(vol, "`voxel_size` is required when there is no `label_file`")
+            ctx.invalid(
+                vol,
+                "`voxel_size` is required when there is no `label_file`",
+            )
         })?;
         return Ok((dims, size, None));
     };
@@ -264,7 +278,10 @@ fn grid_shape(
     {
         return Err(ctx.invalid(
             &vol.k("dims"),
-            format!("`dims` is {d:?} but the label file is {:?} voxels", header.dims),
+            format!(
+                "`dims` is {d:?} but the label file is {:?} voxels",
+                header.dims
+            ),
         ));
     }
     let size = match (size_given, header.voxel_size) {
@@ -291,7 +308,10 @@ fn shape(ctx: &Ctx, p: &P, s: &ShapeFile) -> Result<Shape, SceneError> {
             if let Some(a) = (0..3).find(|&a| max[a] <= min[a]) {
                 return Err(ctx.invalid(
                     &p.k("max").i(a),
-                    format!("a box needs max > min on every axis; axis {a}: {} <= {}", max[a], min[a]),
+                    format!(
+                        "a box needs max > min on every axis; axis {a}: {} <= {}",
+                        max[a], min[a]
+                    ),
                 ));
             }
             Shape::Box { min, max }
@@ -359,7 +379,10 @@ fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, SceneE
             if let Some(ax) = (0..3).find(|&ax| max[ax] < min[ax]) {
                 return Err(ctx.invalid(
                     &p.k("max").i(ax),
-                    format!("an anchor box needs max >= min; axis {ax}: {} < {}", max[ax], min[ax]),
+                    format!(
+                        "an anchor box needs max >= min; axis {ax}: {} < {}",
+                        max[ax], min[ax]
+                    ),
                 ));
             }
             Anchor::Box {
@@ -386,6 +409,9 @@ fn factor(ctx: &Ctx, p: &P, v: f64) -> Result<f64, SceneError> {
     if v.is_finite() && (1.0..=64.0).contains(&v) {
         Ok(v)
     } else {
-        Err(ctx.invalid(p, format!("a capacity factor must be in 1.0..=64.0, got {v}")))
+        Err(ctx.invalid(
+            p,
+            format!("a capacity factor must be in 1.0..=64.0, got {v}"),
+        ))
     }
 }

@@ -81,16 +81,26 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
     let voxel_volume = grid.voxel_size().powi(3);
     let cells = grid.cells();
     let [nx, ny, nz] = dims;
+    // Element of each voxel, for the vertex lists below; freed after.
+    let mut owner = vec![NONE; cells.len()];
     let mut v = 0usize;
     for k in 0..nz {
         for j in 0..ny {
+            // A run of voxels in one element along the row is looked up in
+            // the LUT once; its mass, octants and owners are written at
+            // its end.
+            let mut run = Run::default();
             for i in 0..nx {
                 let c = cells[v];
-                if c != EMPTY {
-                    let p = [i, j, k];
-                    let lv = lam[v];
-                    let b = p.map(|x| x >> lv);
-                    let e = match lut.layer(lv).get(b) {
+                let lv = lam[v];
+                if c == EMPTY || run.len == 0 || run.level != lv || run.bx != i >> lv {
+                    run.flush(&mut l, &mut owner, v);
+                    if c == EMPTY {
+                        v += 1;
+                        continue;
+                    }
+                    let b = [i, j, k].map(|x| x >> lv);
+                    run.element = match lut.layer(lv).get(b) {
                         Some(e) => e,
                         None => {
                             let e = l.level.len() as u32;
@@ -102,15 +112,23 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
                             lut.layer_mut(lv).set(b, e);
                             e
                         }
-                    } as usize;
-                    if lv > 0 {
-                        l.mask[e] |= 1 << octant(p, lv as u32);
-                    }
-                    l.element_mass[e] += opts.densities[(c - 1) as usize] * voxel_volume;
+                    };
+                    run.level = lv;
+                    run.bx = i >> lv;
                 }
+                if lv > 0 {
+                    run.mask |= 1 << octant([i, j, k], lv as u32);
+                }
+                run.mass += opts.densities[(c - 1) as usize];
+                run.len += 1;
                 v += 1;
             }
+            run.flush(&mut l, &mut owner, v);
         }
+    }
+    drop(lam);
+    for m in &mut l.element_mass {
+        *m *= voxel_volume;
     }
     let ne = l.level.len();
     let ecap = reserve(ne, opts.capacity.elements);
@@ -164,13 +182,9 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
             if (0..3).any(|a| p[a] < off[a] || p[a] - off[a] >= dims[a]) {
                 continue;
             }
-            let q = [p[0] - off[0], p[1] - off[1], p[2] - off[2]];
-            let vi = grid.index(q);
-            if cells[vi] != EMPTY {
-                let lv = lam[vi];
-                if let Some(e) = lut.layer(lv).get(q.map(|x| x >> lv)) {
-                    out.push(e);
-                }
+            let e = owner[grid.index([p[0] - off[0], p[1] - off[1], p[2] - off[2]])];
+            if e != NONE {
+                out.push(e);
             }
         }
         out
@@ -193,6 +207,7 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
         }
     }
     l.vert_start = count;
+    drop(owner);
     l.vert_list = list;
 
     // Masses: each element's mass shared equally by its vertices.
@@ -212,6 +227,32 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
     }));
     l.lut = lut;
     l
+}
+
+/// Consecutive voxels of a row that belong to one element.
+#[derive(Default)]
+struct Run {
+    element: u32,
+    level: u8,
+    /// Block x coordinate at `level`.
+    bx: u32,
+    len: usize,
+    mask: u8,
+    /// Sum of densities.
+    mass: f64,
+}
+
+impl Run {
+    /// Writes the run that ends before voxel `end` and starts it afresh.
+    fn flush(&mut self, l: &mut Layout, owner: &mut [u32], end: usize) {
+        if self.len > 0 {
+            let e = self.element as usize;
+            l.mask[e] |= self.mask;
+            l.element_mass[e] += self.mass;
+            owner[end - self.len..end].fill(self.element);
+        }
+        *self = Run::default();
+    }
 }
 
 /// The full voxel model of `grid`: every tissue voxel its own element.

@@ -63,7 +63,10 @@ mod tests {
 
     fn corners(mask: u8) -> Vec<[u32; 3]> {
         let b = corner_bits(mask);
-        (0..27).filter(|i| b & (1 << i) != 0).map(point_of_bit).collect()
+        (0..27)
+            .filter(|i| b & (1 << i) != 0)
+            .map(point_of_bit)
+            .collect()
     }
 
     #[test]

@@ -25,6 +25,10 @@ use crate::volume::{EMPTY, VoxelGrid};
 
 /// Per-voxel levels (x-fastest, like the grid) and the number of
 /// alignment/gradation rounds it took.
+///
+/// The first round runs over the whole grid; later rounds only over the
+/// top-level blocks that changed, with gradation spread from the voxels
+/// that alignment lowered.
 pub(super) fn level_field(grid: &VoxelGrid, max_level: u8) -> (Vec<u8>, u32) {
     let dims = grid.dims();
     let mut lam = deep_voxels(grid, max_level);
@@ -32,13 +36,23 @@ pub(super) fn level_field(grid: &VoxelGrid, max_level: u8) -> (Vec<u8>, u32) {
         return (lam, 0);
     }
     let mut pyramid = Pyramid::new(dims, max_level);
-    let mut rounds = 0;
-    loop {
-        rounds += 1;
-        pyramid.align(&mut lam);
-        if !lipschitz(&mut lam, dims) {
-            break;
+    let mut work = Worklist::new(max_level);
+    pyramid.align_all(&mut lam);
+    let before = lam.clone();
+    let mut changed = lipschitz(&mut lam, dims);
+    if changed {
+        for (v, (a, b)) in before.iter().zip(&lam).enumerate() {
+            if a != b {
+                pyramid.mark(v);
+            }
         }
+    }
+    drop(before);
+    let mut rounds = 1;
+    while changed {
+        rounds += 1;
+        pyramid.update(&mut lam, &mut work);
+        changed = work.spread(&mut lam, dims, &mut pyramid);
     }
     (lam, rounds)
 }
@@ -125,105 +139,311 @@ fn sweep(lam: &mut [u8], group: usize, n: usize, chunk: usize) -> u8 {
 
 /// Min-pyramid over the level field: `min[k]` (k >= 1) holds, per aligned
 /// block of side 2^k, the least λ in it (0 if the block sticks out of the
-/// grid). Reused across rounds.
+/// grid). Blocks whose voxels changed are marked dirty up to the top, so
+/// a later round recomputes and refills only those.
 struct Pyramid {
-    dims: [u32; 3],
-    top: u8,
+    dims: [usize; 3],
+    top: usize,
     /// `min[k]` for k in 1..top; `min[0]` is unused (λ itself).
     min: Vec<Vec<u8>>,
+    /// The minima before the current update, for dirty blocks.
+    old: Vec<Vec<u8>>,
+    dirty: Vec<Vec<bool>>,
+    dirty_list: Vec<Vec<u32>>,
     bdims: Vec<[usize; 3]>,
 }
 
 impl Pyramid {
     fn new(dims: [u32; 3], top: u8) -> Self {
-        let mut min = Vec::with_capacity(top as usize);
         let mut bdims = Vec::with_capacity(top as usize);
         for k in 0..top as u32 {
-            let d = dims.map(|n| n.div_ceil(1 << k) as usize);
-            bdims.push(d);
-            min.push(if k == 0 { Vec::new() } else { vec![0; d[0] * d[1] * d[2]] });
+            bdims.push(dims.map(|n| n.div_ceil(1 << k) as usize));
+        }
+        fn per_level<T: Clone>(bdims: &[[usize; 3]], k: usize, v: T) -> Vec<T> {
+            if k == 0 {
+                Vec::new()
+            } else {
+                let d = bdims[k];
+                vec![v; d[0] * d[1] * d[2]]
+            }
         }
         Self {
-            dims,
-            top,
-            min,
+            dims: dims.map(|d| d as usize),
+            top: top as usize,
+            min: (0..top as usize)
+                .map(|k| per_level(&bdims, k, 0u8))
+                .collect(),
+            old: (0..top as usize)
+                .map(|k| per_level(&bdims, k, 0u8))
+                .collect(),
+            dirty: (0..top as usize)
+                .map(|k| per_level(&bdims, k, false))
+                .collect(),
+            dirty_list: vec![Vec::new(); top as usize],
             bdims,
         }
     }
 
-    /// λ(v) := the largest m <= top such that v's level-(m−1) block has
-    /// least λ >= m (0 if none). The result is uniform on kept blocks.
-    fn align(&mut self, lam: &mut [u8]) {
-        self.build(lam);
-        let t = self.top as usize;
-        let d = self.bdims[t - 1];
-        for z in 0..d[2] {
-            for y in 0..d[1] {
-                for x in 0..d[0] {
-                    self.fill(lam, t - 1, [x, y, z]);
-                }
+    #[inline]
+    fn idx(&self, k: usize, b: [usize; 3]) -> usize {
+        let d = self.bdims[k];
+        b[0] + d[0] * (b[1] + d[1] * b[2])
+    }
+
+    fn coords(&self, k: usize, i: usize) -> [usize; 3] {
+        let d = self.bdims[k];
+        [i % d[0], (i / d[0]) % d[1], i / (d[0] * d[1])]
+    }
+
+    fn sticks_out(&self, k: usize, b: [usize; 3]) -> bool {
+        let s = 1usize << k;
+        (0..3).any(|a| (b[a] + 1) * s > self.dims[a])
+    }
+
+    /// Aligns the whole grid.
+    fn align_all(&mut self, lam: &mut [u8]) {
+        let k = self.top - 1;
+        let d = self.bdims[k];
+        for i in 0..d[0] * d[1] * d[2] {
+            let b = self.coords(k, i);
+            self.least(lam, k, b);
+            self.fill(lam, k, b, None);
+        }
+    }
+
+    /// Marks voxel `v` changed: its blocks up to the top become dirty.
+    fn mark(&mut self, v: usize) {
+        let [nx, ny, _] = self.dims;
+        let p = [v % nx, (v / nx) % ny, v / (nx * ny)];
+        for k in 1..self.top {
+            let i = self.idx(k, p.map(|x| x >> k));
+            if self.dirty[k][i] {
+                break;
+            }
+            self.dirty[k][i] = true;
+            self.dirty_list[k].push(i as u32);
+        }
+    }
+
+    /// Recomputes the minima of dirty blocks (finest first), then refills
+    /// through them from the top; lowered voxels go to `work`.
+    fn update(&mut self, lam: &mut [u8], work: &mut Worklist) {
+        let [nx, ny, _] = self.dims;
+        for k in 1..self.top {
+            for n in 0..self.dirty_list[k].len() {
+                let i = self.dirty_list[k][n] as usize;
+                let b = self.coords(k, i);
+                let m = if self.sticks_out(k, b) {
+                    0
+                } else if k == 1 {
+                    let base = 2 * b[0] + nx * (2 * b[1] + ny * 2 * b[2]);
+                    [0, nx, nx * ny, nx + nx * ny]
+                        .iter()
+                        .map(|&o| lam[base + o].min(lam[base + o + 1]))
+                        .min()
+                        .unwrap_or(0)
+                } else {
+                    (0..8)
+                        .map(|o| {
+                            let c = [
+                                2 * b[0] + (o & 1),
+                                2 * b[1] + ((o >> 1) & 1),
+                                2 * b[2] + (o >> 2),
+                            ];
+                            self.min[k - 1][self.idx(k - 1, c)]
+                        })
+                        .min()
+                        .unwrap_or(0)
+                };
+                self.old[k][i] = self.min[k][i];
+                self.min[k][i] = m;
+            }
+        }
+        if self.top >= 2 {
+            let k = self.top - 1;
+            for n in 0..self.dirty_list[k].len() {
+                let b = self.coords(k, self.dirty_list[k][n] as usize);
+                self.fill_dirty(lam, k, b, work);
+            }
+        }
+        for k in 1..self.top {
+            for i in std::mem::take(&mut self.dirty_list[k]) {
+                self.dirty[k][i as usize] = false;
             }
         }
     }
 
-    fn build(&mut self, lam: &[u8]) {
-        let fine = |k: usize, p: [usize; 3], this: &Self| -> u8 {
-            let d = this.bdims[k];
-            if p[0] >= d[0] || p[1] >= d[1] || p[2] >= d[2] {
-                return 0;
+    /// Refill below a dirty block: a block that is whole is filled; one
+    /// that is not recurses into its dirty children — or into all of them
+    /// if it was whole before, since they were filled as part of it.
+    fn fill_dirty(&self, lam: &mut [u8], k: usize, b: [usize; 3], work: &mut Worklist) {
+        let i = self.idx(k, b);
+        if !self.dirty[k][i] {
+            return;
+        }
+        let (now, was) = (self.min[k][i] as usize, self.old[k][i] as usize);
+        if now > k || was > k || k == 1 {
+            self.fill(lam, k, b, Some(work));
+            return;
+        }
+        for o in 0..8 {
+            let c = [
+                2 * b[0] + (o & 1),
+                2 * b[1] + ((o >> 1) & 1),
+                2 * b[2] + (o >> 2),
+            ];
+            if (0..3).all(|a| c[a] < self.bdims[k - 1][a]) {
+                self.fill_dirty(lam, k - 1, c, work);
             }
-            let idx = p[0] + d[0] * (p[1] + d[1] * p[2]);
-            if k == 0 { lam[idx] } else { this.min[k][idx] }
-        };
-        for k in 1..self.top as usize {
-            let d = self.bdims[k];
-            let mut out = std::mem::take(&mut self.min[k]);
-            for z in 0..d[2] {
-                for y in 0..d[1] {
-                    for x in 0..d[0] {
-                        let mut m = u8::MAX;
-                        for c in 0..8 {
-                            let p = [2 * x + (c & 1), 2 * y + ((c >> 1) & 1), 2 * z + (c >> 2)];
-                            m = m.min(fine(k - 1, p, self));
-                        }
-                        out[x + d[0] * (y + d[1] * z)] = m;
-                    }
-                }
-            }
-            self.min[k] = out;
         }
     }
 
-    /// Decides the voxels of block `b` at level `k`: all get k + 1 if the
-    /// block is whole at that level, else its children decide.
-    fn fill(&self, lam: &mut [u8], k: usize, b: [usize; 3]) {
-        let [nx, ny, _] = self.dims.map(|n| n as usize);
+    /// Computes (and stores, for k >= 1) the least λ of block `b` at
+    /// level `k`; 0 for blocks that stick out of the grid.
+    fn least(&mut self, lam: &[u8], k: usize, b: [usize; 3]) -> u8 {
+        let [nx, ny, _] = self.dims;
+        if self.sticks_out(k, b) {
+            if k > 0 {
+                let i = self.idx(k, b);
+                self.min[k][i] = 0;
+            }
+            return 0;
+        }
+        if k == 0 {
+            return lam[b[0] + nx * (b[1] + ny * b[2])];
+        }
+        let mut m = u8::MAX;
+        if k == 1 {
+            let base = 2 * b[0] + nx * (2 * b[1] + ny * 2 * b[2]);
+            for o in [0, nx, nx * ny, nx + nx * ny] {
+                m = m.min(lam[base + o]).min(lam[base + o + 1]);
+            }
+        } else {
+            for o in 0..8 {
+                let c = [
+                    2 * b[0] + (o & 1),
+                    2 * b[1] + ((o >> 1) & 1),
+                    2 * b[2] + (o >> 2),
+                ];
+                m = m.min(self.least(lam, k - 1, c));
+            }
+        }
+        let i = self.idx(k, b);
+        self.min[k][i] = m;
+        m
+    }
+
+    /// Decides the voxels of block `b` at level `k` from the stored
+    /// minima: all get k + 1 if the block is whole at that level, else its
+    /// children decide. Lowered voxels go to `work` if given.
+    fn fill(&self, lam: &mut [u8], k: usize, b: [usize; 3], mut work: Option<&mut Worklist>) {
+        let [nx, ny, nz] = self.dims;
+        let s = 1usize << k;
+        if b[0] * s >= nx || b[1] * s >= ny || b[2] * s >= nz {
+            return;
+        }
         if k == 0 {
             let v = b[0] + nx * (b[1] + ny * b[2]);
-            lam[v] = lam[v].min(1);
+            if lam[v] > 1 {
+                lam[v] = 1;
+                if let Some(w) = work {
+                    w.push(v, 1);
+                }
+            }
             return;
         }
         let d = self.bdims[k];
         let least = self.min[k][b[0] + d[0] * (b[1] + d[1] * b[2])];
         if least as usize > k {
-            // Whole: the block is in the grid (else its least would be 0).
-            let s = 1usize << k;
+            // Whole at level k + 1 (a block out of the grid has least 0).
             let level = (k + 1) as u8;
             for z in b[2] * s..(b[2] + 1) * s {
                 for y in b[1] * s..(b[1] + 1) * s {
-                    let row = nx * (y + ny * z);
-                    lam[row + b[0] * s..row + (b[0] + 1) * s].fill(level);
+                    let row = nx * (y + ny * z) + b[0] * s;
+                    let cells = &mut lam[row..row + s];
+                    if let Some(w) = work.as_deref_mut() {
+                        for (x, c) in cells.iter().enumerate() {
+                            if *c > level {
+                                w.push(row + x, level);
+                            }
+                        }
+                    }
+                    cells.fill(level);
                 }
             }
             return;
         }
-        let c = self.bdims[k - 1];
         for o in 0..8 {
-            let p = [2 * b[0] + (o & 1), 2 * b[1] + ((o >> 1) & 1), 2 * b[2] + (o >> 2)];
-            if p[0] < c[0] && p[1] < c[1] && p[2] < c[2] {
-                self.fill(lam, k - 1, p);
+            let c = [
+                2 * b[0] + (o & 1),
+                2 * b[1] + ((o >> 1) & 1),
+                2 * b[2] + (o >> 2),
+            ];
+            self.fill(lam, k - 1, c, work.as_deref_mut());
+        }
+    }
+}
+
+/// Voxels whose λ was lowered, bucketed by their new λ, for spreading
+/// gradation from them lowest first.
+struct Worklist {
+    buckets: Vec<Vec<u32>>,
+}
+
+impl Worklist {
+    fn new(top: u8) -> Self {
+        Self {
+            buckets: vec![Vec::new(); top as usize + 1],
+        }
+    }
+
+    fn push(&mut self, v: usize, level: u8) {
+        self.buckets[level as usize].push(v as u32);
+    }
+
+    /// Lowers neighbours until |λ(u) − λ(v)| <= 1 holds again around every
+    /// queued voxel, marking what it lowers in `pyr`; true if it lowered
+    /// anything.
+    fn spread(&mut self, lam: &mut [u8], dims: [u32; 3], pyr: &mut Pyramid) -> bool {
+        let [nx, ny, nz] = dims.map(|d| d as usize);
+        let mut changed = false;
+        for level in 0..self.buckets.len() {
+            while let Some(v) = self.buckets[level].pop() {
+                let v = v as usize;
+                if lam[v] as usize != level {
+                    continue; // lowered again since it was queued
+                }
+                let (x, y, z) = (v % nx, (v / nx) % ny, v / (nx * ny));
+                let next = (level + 1) as u8;
+                let mut visit = |u: usize, lam: &mut [u8], buckets: &mut Vec<Vec<u32>>| {
+                    if lam[u] > next {
+                        lam[u] = next;
+                        buckets[next as usize].push(u as u32);
+                        pyr.mark(u);
+                        changed = true;
+                    }
+                };
+                if x > 0 {
+                    visit(v - 1, lam, &mut self.buckets);
+                }
+                if x + 1 < nx {
+                    visit(v + 1, lam, &mut self.buckets);
+                }
+                if y > 0 {
+                    visit(v - nx, lam, &mut self.buckets);
+                }
+                if y + 1 < ny {
+                    visit(v + nx, lam, &mut self.buckets);
+                }
+                if z > 0 {
+                    visit(v - nx * ny, lam, &mut self.buckets);
+                }
+                if z + 1 < nz {
+                    visit(v + nx * ny, lam, &mut self.buckets);
+                }
             }
         }
+        changed
     }
 }
 

@@ -57,10 +57,18 @@ impl Summary {
             vertices: layout.vertex_count(),
             vertices_per_element: VerticesPerElement {
                 min: if ne == 0 { 0 } else { min },
-                mean: if ne == 0 { 0.0 } else { total as f64 / ne as f64 },
+                mean: if ne == 0 {
+                    0.0
+                } else {
+                    total as f64 / ne as f64
+                },
                 max,
             },
-            compression: if voxels == 0 { 0.0 } else { ne as f64 / voxels as f64 },
+            compression: if voxels == 0 {
+                0.0
+            } else {
+                ne as f64 / voxels as f64
+            },
             build_ms,
             invariants,
         }

@@ -40,9 +40,8 @@ impl fmt::Display for LabelVolumeError {
 
 /// Reads and checks the header of the label volume at `path`.
 pub fn read_label_header(path: &Path) -> Result<LabelHeader, LabelVolumeError> {
-    let h = NiftiHeader::from_file(path).map_err(|e| {
-        LabelVolumeError::Unreadable(format!("cannot read NIfTI-1 header: {e}"))
-    })?;
+    let h = NiftiHeader::from_file(path)
+        .map_err(|e| LabelVolumeError::Unreadable(format!("cannot read NIfTI-1 header: {e}")))?;
     check_header(&h)
 }
 
@@ -119,7 +118,9 @@ pub fn read_label_volume(
                 })?;
                 let tissue = match labels {
                     None => v != 0.0 && !v.is_nan(),
-                    Some(ls) => ls.iter().any(|&l| l as f64 == v.round() && v.fract() == 0.0),
+                    Some(ls) => ls
+                        .iter()
+                        .any(|&l| l as f64 == v.round() && v.fract() == 0.0),
                 };
                 if tissue {
                     grid.set([i, j, k], 1);

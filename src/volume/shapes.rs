@@ -10,9 +10,17 @@ pub enum Shape {
     /// Axis-aligned ellipsoid.
     Ellipsoid { center: [f64; 3], radii: [f64; 3] },
     /// Solid cylinder from end-disc centre `a` to `b`.
-    Cylinder { a: [f64; 3], b: [f64; 3], radius: f64 },
+    Cylinder {
+        a: [f64; 3],
+        b: [f64; 3],
+        radius: f64,
+    },
     /// Segment `a`–`b` swept by a ball.
-    Capsule { a: [f64; 3], b: [f64; 3], radius: f64 },
+    Capsule {
+        a: [f64; 3],
+        b: [f64; 3],
+        radius: f64,
+    },
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -55,10 +63,9 @@ impl Shape {
     pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
         match *self {
             Shape::Box { min, max } => (min, max),
-            Shape::Sphere { center, radius } => (
-                center.map(|c| c - radius),
-                center.map(|c| c + radius),
-            ),
+            Shape::Sphere { center, radius } => {
+                (center.map(|c| c - radius), center.map(|c| c + radius))
+            }
             Shape::Ellipsoid { center, radii } => (
                 [0, 1, 2].map(|a| center[a] - radii[a]),
                 [0, 1, 2].map(|a| center[a] + radii[a]),
@@ -80,7 +87,8 @@ impl Shape {
             // Voxel i has its centre at i + 0.5.
             let first = (lo[a] - 0.5).ceil().max(0.0);
             let last = (hi[a] - 0.5).floor().min(dims[a] as f64 - 1.0);
-            if !(first <= last) {
+            // NaN bounds compare false: no voxel.
+            if first.partial_cmp(&last).is_none_or(|o| o.is_gt()) {
                 return None;
             }
             l[a] = first as u32;
