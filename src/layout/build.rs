@@ -4,7 +4,7 @@
 
 use super::corners::{corner_bits, point_of_bit};
 use super::levels::level_field;
-use super::lut::{Lut, NONE};
+use super::lut::Lut;
 use super::{ElementsAt, Layout, WHOLE, octant};
 use crate::config::{Anchor, Capacity, Scene};
 use crate::volume::{EMPTY, VoxelGrid};
@@ -81,21 +81,20 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
     let voxel_volume = grid.voxel_size().powi(3);
     let cells = grid.cells();
     let [nx, ny, nz] = dims;
-    // Element of each voxel, for the vertex lists below; freed after.
-    let mut owner = vec![NONE; cells.len()];
     let mut v = 0usize;
     for k in 0..nz {
         for j in 0..ny {
             // A run of voxels in one element along the row is looked up in
-            // the LUT once; its mass, octants and owners are written at
-            // its end.
+            // the LUT once; its mass and octants are added at its end.
             let mut run = Run::default();
-            for i in 0..nx {
+            let mut i = 0u32;
+            while i < nx {
                 let c = cells[v];
                 let lv = lam[v];
                 if c == EMPTY || run.len == 0 || run.level != lv || run.bx != i >> lv {
-                    run.flush(&mut l, &mut owner, v);
+                    run.flush(&mut l);
                     if c == EMPTY {
+                        i += 1;
                         v += 1;
                         continue;
                     }
@@ -116,17 +115,23 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
                     run.level = lv;
                     run.bx = i >> lv;
                 }
-                if lv > 0 {
+                // A kept octant is whole and of one material: its part of
+                // the row is taken at once.
+                let step = if lv == 0 {
+                    1
+                } else {
+                    let h = 1u32 << (lv - 1);
                     run.mask |= 1 << octant([i, j, k], lv as u32);
-                }
-                run.mass += opts.densities[(c - 1) as usize];
-                run.len += 1;
-                v += 1;
+                    (h - (i & (h - 1))).min(nx - i)
+                };
+                run.mass += opts.densities[(c - 1) as usize] * step as f64;
+                run.len += step as usize;
+                i += step;
+                v += step as usize;
             }
-            run.flush(&mut l, &mut owner, v);
+            run.flush(&mut l);
         }
     }
-    drop(lam);
     for m in &mut l.element_mass {
         *m *= voxel_volume;
     }
@@ -159,11 +164,9 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
     // Number the vertices in lattice order.
     let [lx, ly, _] = lut.lattice_dims();
     let mut marked = Vec::new();
-    for (idx, &m) in lut.vertex_grid().iter().enumerate() {
-        if m != NONE {
-            let (x, r) = (idx as u32 % lx, idx as u32 / lx);
-            marked.push([x, r % ly, r / ly]);
-        }
+    for idx in lut.marked_points() {
+        let (x, r) = (idx as u32 % lx, idx as u32 / lx);
+        marked.push([x, r % ly, r / ly]);
     }
     let nv = marked.len();
     let vcap = reserve(nv, opts.capacity.vertices);
@@ -182,16 +185,27 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
             if (0..3).any(|a| p[a] < off[a] || p[a] - off[a] >= dims[a]) {
                 continue;
             }
-            let e = owner[grid.index([p[0] - off[0], p[1] - off[1], p[2] - off[2]])];
-            if e != NONE {
-                out.push(e);
+            let q = [p[0] - off[0], p[1] - off[1], p[2] - off[2]];
+            let vi = grid.index(q);
+            if cells[vi] != EMPTY {
+                let lv = lam[vi];
+                if let Some(e) = lut.layer(lv).get(q.map(|x| x >> lv)) {
+                    out.push(e);
+                }
             }
         }
         out
     };
+    // One pass finds each vertex's elements; a counting sort by element
+    // then lays them out.
+    let mut found = Vec::with_capacity(nv * 4);
+    let mut per_vertex = Vec::with_capacity(nv);
     let mut count = vec![0u32; ne + 1];
     for &p in &l.position {
-        for &e in around(p).as_slice() {
+        let at = around(p);
+        per_vertex.push(at.as_slice().len() as u8);
+        for &e in at.as_slice() {
+            found.push(e);
             count[e as usize + 1] += 1;
         }
     }
@@ -200,14 +214,16 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
     }
     let mut fill = count.clone();
     let mut list = vec![0u32; count[ne] as usize];
-    for (vid, &p) in l.position.iter().enumerate() {
-        for &e in around(p).as_slice() {
+    let mut next = found.iter();
+    for (vid, &n) in per_vertex.iter().enumerate() {
+        for &e in next.by_ref().take(n as usize) {
             list[fill[e as usize] as usize] = vid as u32;
             fill[e as usize] += 1;
         }
     }
+    drop((found, per_vertex, fill));
     l.vert_start = count;
-    drop(owner);
+    drop(lam);
     l.vert_list = list;
 
     // Masses: each element's mass shared equally by its vertices.
@@ -243,13 +259,12 @@ struct Run {
 }
 
 impl Run {
-    /// Writes the run that ends before voxel `end` and starts it afresh.
-    fn flush(&mut self, l: &mut Layout, owner: &mut [u32], end: usize) {
+    /// Adds the run to its element and starts it afresh.
+    fn flush(&mut self, l: &mut Layout) {
         if self.len > 0 {
             let e = self.element as usize;
             l.mask[e] |= self.mask;
             l.element_mass[e] += self.mass;
-            owner[end - self.len..end].fill(self.element);
         }
         *self = Run::default();
     }

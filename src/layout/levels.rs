@@ -302,31 +302,36 @@ impl Pyramid {
     /// level `k`; 0 for blocks that stick out of the grid.
     fn least(&mut self, lam: &[u8], k: usize, b: [usize; 3]) -> u8 {
         let [nx, ny, _] = self.dims;
-        if self.sticks_out(k, b) {
-            if k > 0 {
-                let i = self.idx(k, b);
-                self.min[k][i] = 0;
-            }
-            return 0;
-        }
+        let out = self.sticks_out(k, b);
         if k == 0 {
-            return lam[b[0] + nx * (b[1] + ny * b[2])];
+            return if out {
+                0
+            } else {
+                lam[b[0] + nx * (b[1] + ny * b[2])]
+            };
         }
         let mut m = u8::MAX;
-        if k == 1 {
+        if k == 1 && !out {
             let base = 2 * b[0] + nx * (2 * b[1] + ny * 2 * b[2]);
             for o in [0, nx, nx * ny, nx + nx * ny] {
                 m = m.min(lam[base + o]).min(lam[base + o + 1]);
             }
-        } else {
+        } else if k > 1 {
+            // Children inside the grid need their minima even when this
+            // block sticks out: the fill descends into them.
             for o in 0..8 {
                 let c = [
                     2 * b[0] + (o & 1),
                     2 * b[1] + ((o >> 1) & 1),
                     2 * b[2] + (o >> 2),
                 ];
-                m = m.min(self.least(lam, k - 1, c));
+                if (0..3).all(|a| c[a] < self.bdims[k - 1][a]) {
+                    m = m.min(self.least(lam, k - 1, c));
+                }
             }
+        }
+        if out {
+            m = 0;
         }
         let i = self.idx(k, b);
         self.min[k][i] = m;
@@ -461,6 +466,116 @@ mod tests {
         let row: Vec<u8> = (0..16).map(at).collect();
         // depth 0: surface; 1: level-1 half of a 2-block; 2..3: level 2; 4..7: level 3.
         assert_eq!(row, [0, 1, 2, 2, 3, 3, 3, 3, 3, 3, 3, 3, 2, 2, 1, 0]);
+    }
+
+    /// The rule applied literally, voxel by voxel, until nothing changes:
+    /// slow, obviously right, and what the fast field must equal.
+    fn reference(grid: &VoxelGrid, top: u8) -> Vec<u8> {
+        let [nx, ny, nz] = grid.dims().map(|d| d as i64);
+        let idx = |p: [i64; 3]| (p[0] + nx * (p[1] + ny * p[2])) as usize;
+        let mut lam = deep_voxels(grid, top);
+        loop {
+            let mut changed = false;
+            for z in 0..nz {
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let v = idx([x, y, z]);
+                        // Gradation.
+                        for (a, s) in [(0, -1), (0, 1), (1, -1), (1, 1), (2, -1), (2, 1)] {
+                            let mut q = [x, y, z];
+                            q[a] += s;
+                            if q[a] >= 0 && q[a] < [nx, ny, nz][a] && lam[v] > lam[idx(q)] + 1 {
+                                lam[v] = lam[idx(q)] + 1;
+                                changed = true;
+                            }
+                        }
+                        // Alignment: λ = m needs every voxel of the
+                        // level-(m-1) block in the grid with λ >= m.
+                        while lam[v] >= 1 {
+                            let m = lam[v] as i64;
+                            let s = 1i64 << (m - 1);
+                            let o = [x, y, z].map(|c| c / s * s);
+                            let whole = (0..s).all(|dz| {
+                                (0..s).all(|dy| {
+                                    (0..s).all(|dx| {
+                                        let q = [o[0] + dx, o[1] + dy, o[2] + dz];
+                                        q[0] < nx
+                                            && q[1] < ny
+                                            && q[2] < nz
+                                            && lam[idx(q)] as i64 >= m
+                                    })
+                                })
+                            });
+                            if whole {
+                                break;
+                            }
+                            lam[v] -= 1;
+                            changed = true;
+                        }
+                    }
+                }
+            }
+            if !changed {
+                return lam;
+            }
+        }
+    }
+
+    fn random_grid(seed: u64, dims: [u32; 3], blobs: usize) -> VoxelGrid {
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut next = move |n: u32| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % n.max(1) as u64) as u32
+        };
+        let mut g = VoxelGrid::full(dims, 1.0);
+        for b in 0..blobs {
+            let c = dims.map(|d| next(d) as f64 + 0.5);
+            let r = 0.6 + next(4) as f64;
+            let code = if b % 3 == 2 { 2 } else { EMPTY };
+            g.paint(
+                &crate::volume::Shape::Sphere {
+                    center: c,
+                    radius: r,
+                },
+                |old| {
+                    if old == EMPTY { EMPTY } else { code }
+                },
+            );
+        }
+        g
+    }
+
+    #[test]
+    fn fast_field_equals_the_literal_rule() {
+        let dims = [
+            [16, 16, 16],
+            [13, 9, 21],
+            [32, 8, 8],
+            [7, 7, 7],
+            [1, 5, 9],
+            [24, 24, 3],
+        ];
+        for (n, d) in dims.iter().enumerate() {
+            for seed in 0..16u64 {
+                let g = random_grid(seed * 31 + n as u64, *d, seed as usize * 2);
+                let top = crate::config::deepest_level(*d);
+                for max_level in [1, 2, top] {
+                    let max_level = max_level.min(top);
+                    let (fast, _) = level_field(&g, max_level);
+                    let slow = reference(&g, max_level);
+                    if let Some(v) = (0..fast.len()).find(|&v| fast[v] != slow[v]) {
+                        let [nx, ny, _] = *d;
+                        let (x, y, z) = (v as u32 % nx, (v as u32 / nx) % ny, v as u32 / (nx * ny));
+                        panic!(
+                            "dims {d:?} seed {seed} L {max_level}: voxel ({x}, {y}, {z}) fast {} slow {}",
+                            fast[v], slow[v]
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]

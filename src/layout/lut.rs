@@ -6,8 +6,21 @@
 
 use super::{ElementId, VertexId};
 
-/// "No element" / "no vertex" in a layer or in the vertex grid.
+/// "No element" / "no vertex", as [`Layer::set`] and [`Lut::set_vertex`]
+/// take it.
 pub const NONE: u32 = u32::MAX;
+
+// Cells store `id + 1`, so that "none" is 0 and a new table is zeroed
+// memory, which the OS hands out lazily instead of being written twice.
+#[inline]
+fn encode(id: u32) -> u32 {
+    id.wrapping_add(1)
+}
+
+#[inline]
+fn decode(cell: u32) -> Option<u32> {
+    cell.checked_sub(1)
+}
 
 /// One layer: the blocks of side 2^level.
 #[derive(Debug, Clone)]
@@ -22,7 +35,7 @@ impl Layer {
         let n = dims.iter().map(|&d| d as usize).product();
         Self {
             dims,
-            cells: vec![NONE; n],
+            cells: vec![0; n],
         }
     }
 
@@ -36,13 +49,13 @@ impl Layer {
     /// The element of block `b`, if any.
     #[inline]
     pub fn get(&self, b: [u32; 3]) -> Option<ElementId> {
-        self.index(b).map(|i| self.cells[i]).filter(|&e| e != NONE)
+        self.index(b).and_then(|i| decode(self.cells[i]))
     }
 
     /// Sets (or with [`NONE`] clears) the element of block `b`.
     pub fn set(&mut self, b: [u32; 3], e: u32) {
         if let Some(i) = self.index(b) {
-            self.cells[i] = e;
+            self.cells[i] = encode(e);
         }
     }
 
@@ -73,7 +86,7 @@ impl Lut {
         Self {
             layers,
             lattice,
-            vertex: vec![NONE; n],
+            vertex: vec![0; n],
         }
     }
 
@@ -102,15 +115,13 @@ impl Lut {
     /// The vertex at lattice point `p`, if there is one.
     #[inline]
     pub fn vertex_at(&self, p: [u32; 3]) -> Option<VertexId> {
-        self.lattice_index(p)
-            .map(|i| self.vertex[i])
-            .filter(|&v| v != NONE)
+        self.lattice_index(p).and_then(|i| decode(self.vertex[i]))
     }
 
     /// Sets (or with [`NONE`] clears) the vertex at lattice point `p`.
     pub fn set_vertex(&mut self, p: [u32; 3], v: u32) {
         if let Some(i) = self.lattice_index(p) {
-            self.vertex[i] = v;
+            self.vertex[i] = encode(v);
         }
     }
 
@@ -119,9 +130,12 @@ impl Lut {
         self.lattice
     }
 
-    /// Raw vertex grid, x-fastest over lattice points.
-    pub(super) fn vertex_grid(&self) -> &[u32] {
-        &self.vertex
+    /// Lattice points (x-fastest index) that hold a vertex, ascending.
+    pub(super) fn marked_points(&self) -> impl Iterator<Item = usize> + '_ {
+        self.vertex
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &c)| (c != 0).then_some(i))
     }
 
     /// Bytes held by all layers and the vertex grid.
