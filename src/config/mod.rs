@@ -111,10 +111,13 @@ pub fn parse(src: &str, file: &Path, dir: Option<&Path>) -> Result<Scene, SceneE
 fn parse_raw(src: &str, file: &Path) -> Result<raw::SceneFile, SceneError> {
     let opts =
         ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    let at = |span: ron::error::Span| Location {
-        file: file.to_path_buf(),
-        line: span.start.line,
-        col: span.start.col,
+    let at = |span: ron::error::Span| {
+        let (line, col) = settle(src, span.start.line, span.start.col);
+        Location {
+            file: file.to_path_buf(),
+            line,
+            col,
+        }
     };
     let mut de =
         ron::Deserializer::from_str_with_options(src, &opts).map_err(|e| SceneError::Parse {
@@ -144,6 +147,35 @@ fn parse_raw(src: &str, file: &Path) -> Result<raw::SceneFile, SceneError> {
         }
     })?;
     Ok(value)
+}
+
+/// Moves a position forward over white space, so that an error reported
+/// just before a value points at the value.
+fn settle(src: &str, line: usize, col: usize) -> (usize, usize) {
+    let start: usize = src
+        .split_inclusive('\n')
+        .take(line.saturating_sub(1))
+        .map(str::len)
+        .sum();
+    let rest = src.get(start..).unwrap_or("");
+    let line_len = rest.find('\n').unwrap_or(rest.len());
+    let offset = start
+        + rest[..line_len]
+            .char_indices()
+            .nth(col.saturating_sub(1))
+            .map_or(line_len, |(i, _)| i);
+    let (mut l, mut c) = (line, col);
+    for ch in src.get(offset..).unwrap_or("").chars() {
+        match ch {
+            '\n' => {
+                l += 1;
+                c = 1;
+            }
+            ch if ch.is_whitespace() => c += 1,
+            _ => return (l, c),
+        }
+    }
+    (line, col)
 }
 
 /// serde_path_to_error's path in our notation (enum variants are left out:

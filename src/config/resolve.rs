@@ -65,13 +65,23 @@ impl Ctx<'_> {
         }
     }
 
-    fn non_negative(&self, path: &P, v: f64, what: &str) -> Result<f64, SceneError> {
-        if v.is_finite() && v >= 0.0 {
+    /// `v` in `lo..=hi` (`lo` itself excluded when `open`).
+    fn range(
+        &self,
+        path: &P,
+        v: f64,
+        (lo, open, hi): (f64, bool, f64),
+        what: &str,
+    ) -> Result<f64, SceneError> {
+        let above = if open { v > lo } else { v >= lo };
+        if v.is_finite() && above && v <= hi {
             Ok(v)
         } else {
+            let left = if open { "(" } else { "[" };
+            let (lo, hi) = (num(lo), num(hi));
             Err(self.invalid(
                 path,
-                format!("{what} must be a finite number >= 0, got {v}"),
+                format!("{what} must be in {left}{lo}, {hi}], got {v}"),
             ))
         }
     }
@@ -85,6 +95,15 @@ impl Ctx<'_> {
             }
         }
         Ok(v)
+    }
+}
+
+/// A bound as people write it: `1000`, `0.5`, `1e-6`, `1e9`.
+fn num(x: f64) -> String {
+    if x != 0.0 && !(1e-3..1e5).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
     }
 }
 
@@ -241,7 +260,12 @@ fn grid_shape(
         None => None,
     };
     let size_given = match v.voxel_size {
-        Some(s) => Some(ctx.positive(&vol.k("voxel_size"), s, "the voxel size (metres)")?),
+        Some(s) => Some(ctx.range(
+            &vol.k("voxel_size"),
+            s,
+            VOXEL_SIZE,
+            "the voxel size (metres)",
+        )?),
         None => None,
     };
     if let Some(labels) = &v.labels {
@@ -346,14 +370,27 @@ fn shape(ctx: &Ctx, p: &P, s: &ShapeFile) -> Result<Shape, SceneError> {
     })
 }
 
+/// Allowed ranges: `(low, low excluded, high)`.
+pub const VOXEL_SIZE: (f64, bool, f64) = (1e-6, false, 1.0);
+pub const STIFFNESS: (f64, bool, f64) = (0.0, true, 1e9);
+pub const DAMPING: (f64, bool, f64) = (0.0, false, 1e6);
+pub const DENSITY: (f64, bool, f64) = (0.0, true, 1e5);
+pub const SEPARATION: (f64, bool, f64) = (0.0, true, 1e9);
+
 fn material(ctx: &Ctx, p: &P, m: &MaterialFile) -> Result<Material, SceneError> {
     Ok(Material {
-        stiffness: ctx.positive(&p.k("stiffness"), m.stiffness, "the stiffness (N/m)")?,
-        damping: ctx.non_negative(&p.k("damping"), m.damping, "the damping (1/s)")?,
-        density: ctx.positive(&p.k("density"), m.density, "the density (kg/m³)")?,
-        separation_threshold: ctx.positive(
+        stiffness: ctx.range(
+            &p.k("stiffness"),
+            m.stiffness,
+            STIFFNESS,
+            "the stiffness (N/m)",
+        )?,
+        damping: ctx.range(&p.k("damping"), m.damping, DAMPING, "the damping (1/s)")?,
+        density: ctx.range(&p.k("density"), m.density, DENSITY, "the density (kg/m³)")?,
+        separation_threshold: ctx.range(
             &p.k("separation_threshold"),
             m.separation_threshold,
+            SEPARATION,
             "the separation threshold (N)",
         )?,
     })

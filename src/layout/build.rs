@@ -124,16 +124,13 @@ pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
                     run.mask |= 1 << octant([i, j, k], lv as u32);
                     (h - (i & (h - 1))).min(nx - i)
                 };
-                run.mass += opts.densities[(c - 1) as usize] * step as f64;
+                run.mass += opts.densities[(c - 1) as usize] * voxel_volume * step as f64;
                 run.len += step as usize;
                 i += step;
                 v += step as usize;
             }
             run.flush(&mut l);
         }
-    }
-    for m in &mut l.element_mass {
-        *m *= voxel_volume;
     }
     let ne = l.level.len();
     let ecap = reserve(ne, opts.capacity.elements);
@@ -254,7 +251,7 @@ struct Run {
     bx: u32,
     len: usize,
     mask: u8,
-    /// Sum of densities.
+    /// Mass, kg.
     mass: f64,
 }
 

@@ -222,5 +222,9 @@ fn mass(layout: &Layout, grid: &VoxelGrid, densities: &[f64]) -> bool {
         .map(|&c| densities[(c - 1) as usize] * vol)
         .sum();
     let got: f64 = layout.vertex_mass.iter().sum();
-    expected > 0.0 && ((got - expected) / expected).abs() <= 1e-9
+    if expected == 0.0 {
+        got == 0.0
+    } else {
+        ((got - expected) / expected).abs() <= 1e-9
+    }
 }

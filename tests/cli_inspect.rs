@@ -1,0 +1,105 @@
+//! `grm inspect` as a user runs it: the JSON keys are exactly the
+//! documented ones, and exit codes say what went wrong.
+
+use std::process::Command;
+
+fn grm(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_grm"))
+        .args(args)
+        .output()
+        .expect("run grm")
+}
+
+#[test]
+fn json_has_exactly_the_documented_keys() {
+    let out = grm(&["inspect", "configs/scenes/cube-32.ron", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    let mut expected = [
+        "voxels",
+        "elements",
+        "elements_per_level",
+        "vertices",
+        "vertices_per_element",
+        "compression",
+        "build_ms",
+        "invariants",
+    ];
+    let mut got = keys.clone();
+    got.sort_unstable();
+    expected.sort_unstable();
+    assert_eq!(got, expected);
+    assert_eq!(v["voxels"], 32768);
+    let per_level: u64 = v["elements_per_level"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_u64().unwrap())
+        .sum();
+    assert_eq!(per_level, v["elements"].as_u64().unwrap());
+    assert!(v["elements"].as_u64().unwrap() <= 8 * 32 * 32);
+    let vpe = v["vertices_per_element"].as_object().unwrap();
+    assert_eq!(vpe.len(), 3);
+    assert!(vpe["min"].as_u64().unwrap() >= 8);
+    let inv = v["invariants"].as_object().unwrap();
+    let mut names: Vec<&str> = inv.keys().map(String::as_str).collect();
+    names.sort_unstable();
+    assert_eq!(
+        names,
+        [
+            "conformity",
+            "coverage",
+            "gradation",
+            "mass",
+            "surface_level0"
+        ]
+    );
+    assert!(inv.values().all(|b| b == true));
+}
+
+#[test]
+fn no_scene_inspects_the_embedded_default() {
+    let out = grm(&["inspect"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("scene        organ"), "{text}");
+    assert!(text.contains("conformity      ok"), "{text}");
+}
+
+#[test]
+fn generated_volumes_and_the_voxel_model() {
+    let out = grm(&["inspect", "cube:12", "--json", "--voxel-model"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["elements"], 1728);
+    assert_eq!(v["vertices"], 13 * 13 * 13);
+    assert_eq!(v["compression"], 1.0);
+}
+
+#[test]
+fn a_bad_scene_exits_2_and_says_where() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.ron");
+    std::fs::write(
+        &path,
+        "Scene(\n  volume: (voxel_size: 0.001, dims: (8, 8, 8),\n    shapes: [Add(Sphere(center: (4, 4, 4), radius: 0))]),\n)\n",
+    )
+    .unwrap();
+    let out = grm(&["inspect", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.ron:3:44: `volume.shapes[0].radius`"),
+        "{err}"
+    );
+    let out = grm(&["inspect", "cube:0"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = grm(&["inspect", "no-such.ron"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no such scene file"));
+}

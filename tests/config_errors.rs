@@ -1,0 +1,232 @@
+//! One test per class of bad scene: each error names the file, the
+//! line:column and the key path, and says what is allowed.
+
+use std::path::Path;
+
+use grm::config::{self, SceneError};
+
+const GOOD: &str = r#"Scene(
+    volume: (
+        voxel_size: 0.001,
+        dims: (16, 16, 16),
+        shapes: [
+            Add(Box(min: (0, 0, 0), max: (16, 16, 16))),
+            Subtract(Sphere(center: (8, 8, 8), radius: 3)),
+        ],
+    ),
+    material: (stiffness: 500.0, density: 1000.0),
+    anchors: [HalfSpace(point: (0, 0, 0), normal: (0, 0, 1))],
+    layout: (max_level: 3),
+)
+"#;
+
+fn err(src: &str) -> SceneError {
+    match config::parse(src, Path::new("bad.ron"), None) {
+        Ok(_) => panic!("expected an error for:\n{src}"),
+        Err(e) => e,
+    }
+}
+
+/// Replaces the first `from` in GOOD with `to`.
+fn with(from: &str, to: &str) -> String {
+    assert!(GOOD.contains(from), "{from}");
+    GOOD.replacen(from, to, 1)
+}
+
+/// The error is at `line:col`, names `path`, and says `says`.
+fn check(e: &SceneError, line: usize, col: usize, path: &str, says: &str) {
+    let text = e.to_string();
+    let at = e.location().expect("errors in a file have a location");
+    assert_eq!((at.line, at.col), (line, col), "{text}");
+    assert_eq!(e.path(), path, "{text}");
+    assert!(
+        text.starts_with(&format!("bad.ron:{line}:{col}: ")),
+        "{text}"
+    );
+    if !path.is_empty() {
+        assert!(text.contains(&format!("`{path}`")), "{text}");
+    }
+    assert!(text.contains(says), "{text}");
+}
+
+#[test]
+fn the_good_scene_is_good() {
+    let s = config::parse(GOOD, Path::new("good.ron"), None).unwrap();
+    assert_eq!(s.name, "good");
+    assert_eq!(s.max_level, 3);
+}
+
+#[test]
+fn syntax_error() {
+    let e = err(&with("dims: (16, 16, 16),", "dims: (16, 16 16),"));
+    assert!(matches!(e, SceneError::Parse { .. }));
+    check(&e, 4, 23, "volume.dims", "");
+}
+
+#[test]
+fn unknown_key_at_the_top() {
+    let e = err(&with("    layout:", "    colour: 3,\n    layout:"));
+    check(&e, 12, 5, "colour", "Unexpected field named `colour`");
+}
+
+#[test]
+fn unknown_key_nested() {
+    let e = err(&with("stiffness: 500.0,", "stifness: 500.0,"));
+    check(
+        &e,
+        10,
+        16,
+        "material.stifness",
+        "expected one of `stiffness`",
+    );
+}
+
+#[test]
+fn unknown_shape() {
+    let e = err(&with("Subtract(Sphere(", "Subtract(Blob("));
+    check(&e, 7, 22, "volume.shapes[1]", "Blob");
+}
+
+#[test]
+fn wrong_type() {
+    let e = err(&with("voxel_size: 0.001,", "voxel_size: \"fine\","));
+    assert!(matches!(e, SceneError::Parse { .. }));
+    check(&e, 3, 21, "volume.voxel_size", "Expected float");
+}
+
+#[test]
+fn missing_required_key() {
+    let e = err(&with("dims: (16, 16, 16),", ""));
+    check(&e, 2, 5, "volume", "`dims` is required");
+}
+
+#[test]
+fn zero_voxel_size() {
+    let e = err(&with("voxel_size: 0.001", "voxel_size: 0.0"));
+    assert!(matches!(e, SceneError::Invalid { .. }));
+    check(&e, 3, 9, "volume.voxel_size", "must be in [1e-6, 1]");
+}
+
+#[test]
+fn negative_voxel_size() {
+    let e = err(&with("voxel_size: 0.001", "voxel_size: -0.001"));
+    check(&e, 3, 9, "volume.voxel_size", "must be in [1e-6, 1]");
+}
+
+#[test]
+fn zero_grid_dimension() {
+    let e = err(&with("dims: (16, 16, 16)", "dims: (16, 0, 16)"));
+    check(&e, 4, 20, "volume.dims[1]", "1..=1024");
+}
+
+#[test]
+fn grid_too_large() {
+    let e = err(&with("dims: (16, 16, 16)", "dims: (1024, 1024, 1024)"));
+    check(&e, 4, 9, "volume.dims", "at most");
+}
+
+#[test]
+fn negative_radius() {
+    let e = err(&with("radius: 3", "radius: -3"));
+    check(&e, 7, 48, "volume.shapes[1].radius", "positive");
+}
+
+#[test]
+fn non_finite_coordinate() {
+    let e = err(&with("center: (8, 8, 8)", "center: (8, inf, 8)"));
+    check(&e, 7, 41, "volume.shapes[1].center[1]", "finite");
+}
+
+#[test]
+fn inverted_box() {
+    let e = err(&with("max: (16, 16, 16)", "max: (16, 16, -1)"));
+    check(&e, 6, 51, "volume.shapes[0].max[2]", "max > min");
+}
+
+#[test]
+fn empty_volume() {
+    let e = err(&with(
+        "min: (0, 0, 0), max: (16, 16, 16)",
+        "min: (20, 20, 20), max: (30, 30, 30)",
+    ));
+    check(&e, 2, 5, "volume", "no tissue voxel");
+}
+
+#[test]
+fn everything_subtracted() {
+    let e = err(&with("radius: 3", "radius: 30"));
+    check(&e, 2, 5, "volume", "no tissue voxel");
+}
+
+#[test]
+fn no_shapes_and_no_label_file() {
+    let src = with(
+        "shapes: [\n            Add(Box(min: (0, 0, 0), max: (16, 16, 16))),\n            Subtract(Sphere(center: (8, 8, 8), radius: 3)),\n        ],",
+        "",
+    );
+    check(&err(&src), 2, 5, "volume", "neither");
+}
+
+#[test]
+fn level_too_deep_for_the_grid() {
+    let e = err(&with("max_level: 3", "max_level: 5"));
+    check(&e, 12, 14, "layout.max_level", "allowed 0..=4");
+}
+
+#[test]
+fn negative_level() {
+    let e = err(&with("max_level: 3", "max_level: -1"));
+    check(&e, 12, 14, "layout.max_level", "too deep");
+}
+
+#[test]
+fn zero_anchor_normal() {
+    let e = err(&with("normal: (0, 0, 1)", "normal: (0, 0, 0)"));
+    check(&e, 11, 43, "anchors[0].normal", "non-zero");
+}
+
+#[test]
+fn bad_material_value() {
+    let e = err(&with("density: 1000.0", "density: 0"));
+    check(&e, 10, 34, "material.density", "must be in (0, 1e5], got 0");
+}
+
+#[test]
+fn capacity_below_one() {
+    let e = err(&with(
+        "max_level: 3",
+        "max_level: 3, capacity: (elements: 0.5)",
+    ));
+    check(&e, 12, 39, "layout.capacity.elements", "1.0..=64.0");
+}
+
+#[test]
+fn missing_label_file() {
+    let e = err(&with(
+        "shapes: [",
+        "label_file: \"nowhere.nii.gz\",\n        shapes: [",
+    ));
+    check(&e, 5, 9, "volume.label_file", "cannot read");
+}
+
+#[test]
+fn labels_without_a_label_file() {
+    let e = err(&with("shapes: [", "labels: [1],\n        shapes: ["));
+    check(&e, 5, 9, "volume.labels", "label_file");
+}
+
+#[test]
+fn trailing_text_after_the_scene() {
+    let e = err(&format!("{GOOD}\nScene()"));
+    check(&e, 15, 1, "", "after the scene");
+}
+
+#[test]
+fn unreadable_file() {
+    let e = config::load(Path::new("no/such/scene.ron")).unwrap_err();
+    assert!(matches!(e, SceneError::Read { .. }));
+    assert!(
+        e.to_string()
+            .starts_with("no/such/scene.ron: cannot read scene")
+    );
+}

@@ -1,0 +1,95 @@
+//! The paper's element counts (§2.3: an n³ cube in about 8n² elements) and
+//! the shipped scenes, each with every invariant.
+
+use std::path::Path;
+
+use grm::config;
+use grm::layout::{self, BuildOptions, Summary};
+use grm::volume::VoxelGrid;
+
+fn summary_of(scene: &config::Scene) -> Summary {
+    let opts = BuildOptions::from_scene(scene);
+    let l = layout::build(&scene.grid, &opts);
+    Summary::new(&l, 0.0, layout::validate(&l, &scene.grid, &opts.densities))
+}
+
+#[test]
+fn a_cube_of_side_n_has_at_most_8n2_elements() {
+    for n in [8u32, 16, 32, 64, 128] {
+        let grid = VoxelGrid::full([n; 3], 1e-3);
+        let opts = BuildOptions::plain(config::deepest_level([n; 3]));
+        let l = layout::build(&grid, &opts);
+        let s = Summary::new(&l, 0.0, layout::validate(&l, &grid, &opts.densities));
+        let bound = 8 * n as usize * n as usize;
+        assert!(s.invariants.all(), "n = {n}: {:?}", s.invariants);
+        assert!(s.elements <= bound, "n = {n}: {} > {bound}", s.elements);
+        // "Just under": within 10 % of the bound once n is large.
+        if n >= 32 {
+            assert!(s.elements * 10 >= bound * 9, "n = {n}: only {}", s.elements);
+        }
+        // Level-0 elements are exactly the surface voxels.
+        assert_eq!(
+            s.elements_per_level[0],
+            (n.pow(3) - (n - 2).pow(3)) as usize
+        );
+    }
+}
+
+#[test]
+fn cube_64_matches_the_paper() {
+    let scene = config::load(Path::new("configs/scenes/cube-64.ron")).unwrap();
+    let s = summary_of(&scene);
+    assert_eq!(s.voxels, 262_144);
+    assert!(s.elements <= 32_768);
+    // The paper: "about 31,000".
+    assert!((30_000..=32_000).contains(&s.elements), "{}", s.elements);
+    assert!(s.invariants.all());
+}
+
+#[test]
+fn every_shipped_scene_keeps_every_invariant() {
+    let mut seen = 0;
+    for entry in std::fs::read_dir("configs/scenes").unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "ron") {
+            let scene = config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            let s = summary_of(&scene);
+            assert!(s.invariants.all(), "{}: {:?}", path.display(), s.invariants);
+            assert!(s.elements < s.voxels as usize, "{}", path.display());
+            seen += 1;
+        }
+    }
+    assert!(seen >= 5, "expected the five shipped scenes, found {seen}");
+}
+
+#[test]
+fn sphere_64_is_a_ball_64_voxels_across() {
+    let scene = config::load(Path::new("configs/scenes/sphere-64.ron")).unwrap();
+    let g = &scene.grid;
+    let row = (0..64).filter(|&i| g.occupied([i, 32, 32])).count();
+    assert_eq!(row, 64);
+    assert!(!g.occupied([0, 0, 0]) && g.occupied([32, 32, 32]));
+}
+
+#[test]
+fn the_default_scene_uses_add_subtract_and_a_region() {
+    let scene = config::default_scene();
+    assert_eq!(scene.name, "organ");
+    assert_eq!(scene.materials.len(), 2);
+    let s = summary_of(&scene);
+    assert!(s.invariants.all());
+    // The vessel is subtracted: its axis is empty inside the lobe.
+    assert!(!scene.grid.occupied([40, 33, 21]));
+    let opts = BuildOptions::from_scene(&scene);
+    let l = layout::build(&scene.grid, &opts);
+    assert!(l.fixed_count() > 0, "the resting face is anchored");
+}
+
+#[test]
+fn anchored_vertices_are_those_in_the_anchor() {
+    let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    for v in 0..l.vertex_count() as u32 {
+        assert_eq!(l.is_fixed(v), l.position(v)[2] == 0, "vertex {v}");
+    }
+}
