@@ -93,3 +93,13 @@ fn anchored_vertices_are_those_in_the_anchor() {
         assert_eq!(l.is_fixed(v), l.position(v)[2] == 0, "vertex {v}");
     }
 }
+
+#[test]
+fn capacity_for_topology_change_is_reserved() {
+    let mut scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    scene.capacity.elements = 3.0;
+    scene.capacity.vertices = 1.5;
+    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    assert!(l.element_capacity() >= 3 * l.element_count());
+    assert!(l.vertex_capacity() * 2 >= 3 * l.vertex_count());
+}

@@ -110,10 +110,8 @@ fn print_text(scene: &Scene, layout: &layout::Layout, s: &Summary, check_ms: f64
     );
     println!("voxels       {}", s.voxels);
     println!(
-        "elements     {}  (compression {:.4}; {:.2} per voxel of surface area)",
-        s.elements,
-        s.compression,
-        s.elements as f64 / (s.voxels as f64).powf(2.0 / 3.0)
+        "elements     {}  (compression {:.4})",
+        s.elements, s.compression
     );
     for (l, n) in s.elements_per_level.iter().enumerate() {
         println!("  level {l:<2}   {n}");
@@ -127,11 +125,21 @@ fn print_text(scene: &Scene, layout: &layout::Layout, s: &Summary, check_ms: f64
         layout.fixed_count()
     );
     println!(
-        "build        {:.1} ms ({} rounds), check {:.1} ms, LUT {:.1} MB",
+        "capacity     {} elements, {} vertices reserved",
+        layout.element_capacity(),
+        layout.vertex_capacity()
+    );
+    println!(
+        "build        {:.1} ms ({} rounds), check {:.1} ms",
         s.build_ms,
         layout.build_rounds(),
         check_ms,
-        layout.lut().bytes() as f64 / 1e6
+    );
+    println!(
+        "memory       {:.1} MB layout, of which {:.1} MB look-up table ({:.1} bytes per voxel)",
+        layout.bytes() as f64 / 1e6,
+        layout.lut().bytes() as f64 / 1e6,
+        layout.bytes() as f64 / scene.grid.len() as f64
     );
     println!("invariants");
     for (name, ok) in s.invariants.named() {

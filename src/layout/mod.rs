@@ -126,6 +126,34 @@ impl Layout {
     pub fn lut(&self) -> &Lut {
         &self.lut
     }
+    /// Elements the layout has room for without allocating.
+    pub fn element_capacity(&self) -> usize {
+        self.level.capacity()
+    }
+
+    /// Vertices the layout has room for without allocating.
+    pub fn vertex_capacity(&self) -> usize {
+        self.position.capacity()
+    }
+
+    /// Heap bytes held by the layout (capacity, not just length).
+    pub fn bytes(&self) -> usize {
+        fn cap<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        cap(&self.level)
+            + cap(&self.mask)
+            + cap(&self.block)
+            + cap(&self.material)
+            + cap(&self.element_mass)
+            + cap(&self.vert_start)
+            + cap(&self.vert_list)
+            + cap(&self.position)
+            + cap(&self.vertex_mass)
+            + cap(&self.fixed)
+            + self.lut.bytes()
+    }
+
     /// Alignment/gradation rounds the build took.
     pub fn build_rounds(&self) -> u32 {
         self.rounds
