@@ -1,5 +1,5 @@
 //! Scene files (RON): what they may say ([`raw`]), how it is checked
-//! ([`resolve`]), and the valid [`Scene`] that comes out.
+//! (`resolve`), and the valid [`Scene`] that comes out.
 //!
 //! Every key, with its default, is documented in `docs/config.md`. An
 //! unknown key, a missing key, a wrong type or a value out of range is a

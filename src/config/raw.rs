@@ -1,6 +1,6 @@
 //! What a scene file says: plain serde types, one per RON struct, with the
 //! defaults a user may leave out. Nothing here is validated; see
-//! [`super::resolve`] for the step that turns a [`SceneFile`] into a
+//! `resolve` for the step that turns a [`SceneFile`] into a
 //! [`super::Scene`] that cannot be invalid.
 
 use serde::Deserialize;
