@@ -15,6 +15,16 @@
 //! model, separation, reconstruction, the real-time loop) are functions
 //! over it with workspaces reserved at start-up.
 //!
+//! ```
+//! use grm::{config, layout};
+//!
+//! let scene = config::default_scene();
+//! let opts = layout::BuildOptions::from_scene(&scene);
+//! let l = layout::build(&scene.grid, &opts);
+//! assert!(layout::validate(&l, &scene.grid, &opts.densities).all());
+//! assert!(l.element_count() < scene.grid.occupied_count() / 4);
+//! ```
+//!
 //! See `docs/` for the design of each part and the figures measured.
 
 pub mod config;

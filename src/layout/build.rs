@@ -52,9 +52,21 @@ impl BuildOptions {
 /// [`crate::config::deepest_level`] of the grid (the scene loader checks
 /// this) and every material code in the grid needs a density.
 pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
+    let (lam, rounds) = level_field(grid, opts.max_level);
+    build_from_levels(grid, opts, lam, rounds)
+}
+
+/// The layout of `grid` for a given level field (one level per voxel,
+/// x-fastest; uniform on every kept octant). Tests hand it broken fields
+/// to show that the invariants catch them.
+pub(super) fn build_from_levels(
+    grid: &VoxelGrid,
+    opts: &BuildOptions,
+    lam: Vec<u8>,
+    rounds: u32,
+) -> Layout {
     let dims = grid.dims();
     let top = opts.max_level;
-    let (lam, rounds) = level_field(grid, top);
     let occupied = grid.occupied_count();
     let mut lut = Lut::new(dims, top);
 

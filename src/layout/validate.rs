@@ -228,3 +228,92 @@ fn mass(layout: &Layout, grid: &VoxelGrid, densities: &[f64]) -> bool {
         ((got - expected) / expected).abs() <= 1e-9
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! Each invariant, shown to fail on a layout broken in its way.
+
+    use super::*;
+    use crate::layout::build::{BuildOptions, build, build_from_levels};
+    use crate::layout::lut::NONE;
+
+    fn cube(n: u32) -> (VoxelGrid, BuildOptions) {
+        let g = VoxelGrid::full([n; 3], 1e-3);
+        (g, BuildOptions::plain(crate::config::deepest_level([n; 3])))
+    }
+
+    #[test]
+    fn a_sound_layout_passes() {
+        let (g, o) = cube(16);
+        assert!(validate(&build(&g, &o), &g, &o.densities).all());
+    }
+
+    #[test]
+    fn coverage_catches_a_lost_lut_entry() {
+        let (g, o) = cube(16);
+        let mut l = build(&g, &o);
+        let e = (0..l.element_count() as u32)
+            .find(|&e| l.level(e) == 2)
+            .unwrap();
+        let b = l.block(e);
+        l.lut.layer_mut(2).set(b, NONE);
+        let inv = validate(&l, &g, &o.densities);
+        assert!(!inv.coverage && inv.mass, "{inv:?}");
+    }
+
+    #[test]
+    fn gradation_catches_levels_two_apart() {
+        // Level 0 to depth 1, level 2 from depth 2: aligned, but the
+        // depth-1 voxels touch level-2 octants.
+        let (g, o) = cube(8);
+        let mut lam = vec![0u8; g.len()];
+        for z in 2..6 {
+            for y in 2..6 {
+                for x in 2..6 {
+                    lam[g.index([x, y, z])] = 2;
+                }
+            }
+        }
+        let l = build_from_levels(&g, &o, lam, 0);
+        let inv = validate(&l, &g, &o.densities);
+        assert!(
+            !inv.gradation && inv.coverage && inv.surface_level0,
+            "{inv:?}"
+        );
+    }
+
+    #[test]
+    fn surface_level0_catches_a_coarse_surface_voxel() {
+        let (g, o) = cube(8);
+        let mut lam = crate::layout::levels::level_field(&g, o.max_level).0;
+        lam[g.index([3, 3, 0])] = 1;
+        let l = build_from_levels(&g, &o, lam, 0);
+        let inv = validate(&l, &g, &o.densities);
+        assert!(!inv.surface_level0 && inv.coverage, "{inv:?}");
+    }
+
+    #[test]
+    fn conformity_catches_a_missing_hanging_vertex() {
+        let (g, o) = cube(16);
+        let mut l = build(&g, &o);
+        // A level-1 element next to level-0 ones has hanging vertices;
+        // swap one of them for a far-away vertex.
+        let e = (0..l.element_count() as u32)
+            .find(|&e| l.level(e) == 1 && l.vertices(e).len() > 8)
+            .unwrap();
+        let far = (l.vertex_count() - 1) as u32;
+        let start = l.vert_start[e as usize] as usize;
+        l.vert_list[start] = far;
+        let inv = validate(&l, &g, &o.densities);
+        assert!(!inv.conformity && inv.coverage, "{inv:?}");
+    }
+
+    #[test]
+    fn mass_catches_a_lost_share() {
+        let (g, o) = cube(16);
+        let mut l = build(&g, &o);
+        l.vertex_mass[0] *= 0.5;
+        let inv = validate(&l, &g, &o.densities);
+        assert!(!inv.mass && inv.conformity, "{inv:?}");
+    }
+}
