@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use grm::config::deepest_level;
 use grm::layout::{self, BuildOptions, Layout};
-use grm::volume::{Shape, VoxelGrid};
+use grm::volume::VoxelGrid;
 
 fn row(name: &str, n: u32, grid: &VoxelGrid) {
     let opts = BuildOptions::plain(deepest_level(grid.dims()));
@@ -58,15 +58,6 @@ fn main() {
         row("cube", n, &VoxelGrid::full([n; 3], 1e-3));
     }
     for n in [16u32, 32, 64, 128, 256] {
-        let mut g = VoxelGrid::new([n; 3], 1e-3);
-        let r = n as f64 / 2.0;
-        g.paint(
-            &Shape::Sphere {
-                center: [r; 3],
-                radius: r,
-            },
-            |_| 1,
-        );
-        row("ball", n, &g);
+        row("ball", n, &VoxelGrid::ball(n, 1e-3));
     }
 }

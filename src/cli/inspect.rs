@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use grm::config::{self, Scene};
 use grm::layout::{self, BuildOptions, Summary};
-use grm::volume::{Shape, VoxelGrid};
+use grm::volume::VoxelGrid;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -80,16 +80,7 @@ fn generated(kind: &str, n: u32) -> Scene {
     let grid = if kind == "cube" {
         VoxelGrid::full(dims, 1e-3)
     } else {
-        let mut g = VoxelGrid::new(dims, 1e-3);
-        let r = n as f64 / 2.0;
-        g.paint(
-            &Shape::Sphere {
-                center: [r; 3],
-                radius: r,
-            },
-            |_| 1,
-        );
-        g
+        VoxelGrid::ball(n, 1e-3)
     };
     scene.name = format!("{kind}-{n}");
     scene.file = PathBuf::from(format!("{kind}:{n}"));

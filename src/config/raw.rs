@@ -5,6 +5,8 @@
 
 use serde::Deserialize;
 
+pub use crate::volume::Shape;
+
 /// The whole scene file (`configs/scenes/*.ron`).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Scene")]
@@ -73,33 +75,9 @@ pub struct VolumeFile {
 #[derive(Debug, Clone, Deserialize)]
 pub enum ShapeOp {
     /// Mark the voxels whose centre lies in the shape as tissue.
-    Add(ShapeFile),
+    Add(Shape),
     /// Clear the voxels whose centre lies in the shape.
-    Subtract(ShapeFile),
-}
-
-/// A solid; a voxel belongs to it when the voxel's centre does.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub enum ShapeFile {
-    /// Axis-aligned box, `min <= p <= max`.
-    Box { min: [f64; 3], max: [f64; 3] },
-    /// Ball.
-    Sphere { center: [f64; 3], radius: f64 },
-    /// Axis-aligned ellipsoid.
-    Ellipsoid { center: [f64; 3], radii: [f64; 3] },
-    /// Solid cylinder between the centres of its two end discs.
-    Cylinder {
-        a: [f64; 3],
-        b: [f64; 3],
-        radius: f64,
-    },
-    /// Segment `a`–`b` swept by a ball.
-    Capsule {
-        a: [f64; 3],
-        b: [f64; 3],
-        radius: f64,
-    },
+    Subtract(Shape),
 }
 
 /// Material constants. The model issue gives their exact use in the step.
@@ -142,7 +120,7 @@ pub struct MaterialPatch {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Region")]
 pub struct RegionFile {
-    pub shape: ShapeFile,
+    pub shape: Shape,
     #[serde(default)]
     pub material: MaterialPatch,
 }

@@ -6,9 +6,7 @@ use std::path::{Path, PathBuf};
 
 use super::error::{Location, SceneError};
 use super::locate::{self, Seg};
-use super::raw::{
-    AnchorFile, MaterialFile, MaterialPatch, SceneFile, ShapeFile, ShapeOp, Units, VolumeFile,
-};
+use super::raw::{AnchorFile, MaterialFile, MaterialPatch, SceneFile, ShapeOp, Units, VolumeFile};
 use super::{Anchor, Capacity, Material, Scene};
 use crate::volume::{self, EMPTY, MAX_DIM, MAX_VOXELS, Shape, VoxelGrid};
 
@@ -325,9 +323,9 @@ fn grid_shape(
     Ok((header.dims, size, Some((path, v.labels.clone()))))
 }
 
-fn shape(ctx: &Ctx, p: &P, s: &ShapeFile) -> Result<Shape, SceneError> {
+fn shape(ctx: &Ctx, p: &P, s: &Shape) -> Result<Shape, SceneError> {
     Ok(match *s {
-        ShapeFile::Box { min, max } => {
+        Shape::Box { min, max } => {
             let (min, max) = (ctx.point(&p.k("min"), min)?, ctx.point(&p.k("max"), max)?);
             if let Some(a) = (0..3).find(|&a| max[a] <= min[a]) {
                 return Err(ctx.invalid(
@@ -340,11 +338,11 @@ fn shape(ctx: &Ctx, p: &P, s: &ShapeFile) -> Result<Shape, SceneError> {
             }
             Shape::Box { min, max }
         }
-        ShapeFile::Sphere { center, radius } => Shape::Sphere {
+        Shape::Sphere { center, radius } => Shape::Sphere {
             center: ctx.point(&p.k("center"), center)?,
             radius: ctx.positive(&p.k("radius"), radius, "the radius")?,
         },
-        ShapeFile::Ellipsoid { center, radii } => {
+        Shape::Ellipsoid { center, radii } => {
             let r = p.k("radii");
             Shape::Ellipsoid {
                 center: ctx.point(&p.k("center"), center)?,
@@ -355,13 +353,13 @@ fn shape(ctx: &Ctx, p: &P, s: &ShapeFile) -> Result<Shape, SceneError> {
                 ],
             }
         }
-        ShapeFile::Cylinder { a, b, radius } | ShapeFile::Capsule { a, b, radius } => {
+        Shape::Cylinder { a, b, radius } | Shape::Capsule { a, b, radius } => {
             let (a, b) = (ctx.point(&p.k("a"), a)?, ctx.point(&p.k("b"), b)?);
             if a == b {
                 return Err(ctx.invalid(&p.k("b"), "the end points `a` and `b` must differ"));
             }
             let radius = ctx.positive(&p.k("radius"), radius, "the radius")?;
-            if matches!(s, ShapeFile::Cylinder { .. }) {
+            if matches!(s, Shape::Cylinder { .. }) {
                 Shape::Cylinder { a, b, radius }
             } else {
                 Shape::Capsule { a, b, radius }

@@ -200,6 +200,42 @@ impl Pyramid {
         (0..3).any(|a| (b[a] + 1) * s > self.dims[a])
     }
 
+    /// The children of block `b` at level `k` (>= 1) that lie at least
+    /// partly in the grid.
+    fn children(&self, k: usize, b: [usize; 3]) -> impl Iterator<Item = [usize; 3]> + use<> {
+        let d = self.bdims[k - 1];
+        (0..8)
+            .map(move |o| {
+                [
+                    2 * b[0] + (o & 1),
+                    2 * b[1] + ((o >> 1) & 1),
+                    2 * b[2] + (o >> 2),
+                ]
+            })
+            .filter(move |c| (0..3).all(|a| c[a] < d[a]))
+    }
+
+    /// Least λ of block `b` at level `k` (>= 1) from its children: voxels
+    /// for k = 1, stored minima above. 0 if the block sticks out.
+    fn child_min(&self, lam: &[u8], k: usize, b: [usize; 3]) -> u8 {
+        if self.sticks_out(k, b) {
+            return 0;
+        }
+        if k == 1 {
+            let [nx, ny, _] = self.dims;
+            let base = 2 * b[0] + nx * (2 * b[1] + ny * 2 * b[2]);
+            return [0, nx, nx * ny, nx + nx * ny]
+                .iter()
+                .map(|&o| lam[base + o].min(lam[base + o + 1]))
+                .min()
+                .unwrap_or(0);
+        }
+        self.children(k, b)
+            .map(|c| self.min[k - 1][self.idx(k - 1, c)])
+            .min()
+            .unwrap_or(0)
+    }
+
     /// Aligns the whole grid.
     fn align_all(&mut self, lam: &mut [u8]) {
         let k = self.top - 1;
@@ -228,33 +264,10 @@ impl Pyramid {
     /// Recomputes the minima of dirty blocks (finest first), then refills
     /// through them from the top; lowered voxels go to `work`.
     fn update(&mut self, lam: &mut [u8], work: &mut Worklist) {
-        let [nx, ny, _] = self.dims;
         for k in 1..self.top {
             for n in 0..self.dirty_list[k].len() {
                 let i = self.dirty_list[k][n] as usize;
-                let b = self.coords(k, i);
-                let m = if self.sticks_out(k, b) {
-                    0
-                } else if k == 1 {
-                    let base = 2 * b[0] + nx * (2 * b[1] + ny * 2 * b[2]);
-                    [0, nx, nx * ny, nx + nx * ny]
-                        .iter()
-                        .map(|&o| lam[base + o].min(lam[base + o + 1]))
-                        .min()
-                        .unwrap_or(0)
-                } else {
-                    (0..8)
-                        .map(|o| {
-                            let c = [
-                                2 * b[0] + (o & 1),
-                                2 * b[1] + ((o >> 1) & 1),
-                                2 * b[2] + (o >> 2),
-                            ];
-                            self.min[k - 1][self.idx(k - 1, c)]
-                        })
-                        .min()
-                        .unwrap_or(0)
-                };
+                let m = self.child_min(lam, k, self.coords(k, i));
                 self.old[k][i] = self.min[k][i];
                 self.min[k][i] = m;
             }
@@ -286,53 +299,26 @@ impl Pyramid {
             self.fill(lam, k, b, Some(work));
             return;
         }
-        for o in 0..8 {
-            let c = [
-                2 * b[0] + (o & 1),
-                2 * b[1] + ((o >> 1) & 1),
-                2 * b[2] + (o >> 2),
-            ];
-            if (0..3).all(|a| c[a] < self.bdims[k - 1][a]) {
-                self.fill_dirty(lam, k - 1, c, work);
-            }
+        for c in self.children(k, b) {
+            self.fill_dirty(lam, k - 1, c, work);
         }
     }
 
     /// Computes (and stores, for k >= 1) the least λ of block `b` at
     /// level `k`; 0 for blocks that stick out of the grid.
     fn least(&mut self, lam: &[u8], k: usize, b: [usize; 3]) -> u8 {
-        let [nx, ny, _] = self.dims;
-        let out = self.sticks_out(k, b);
         if k == 0 {
-            return if out {
-                0
-            } else {
-                lam[b[0] + nx * (b[1] + ny * b[2])]
-            };
+            let [nx, ny, _] = self.dims;
+            return lam[b[0] + nx * (b[1] + ny * b[2])];
         }
-        let mut m = u8::MAX;
-        if k == 1 && !out {
-            let base = 2 * b[0] + nx * (2 * b[1] + ny * 2 * b[2]);
-            for o in [0, nx, nx * ny, nx + nx * ny] {
-                m = m.min(lam[base + o]).min(lam[base + o + 1]);
-            }
-        } else if k > 1 {
-            // Children inside the grid need their minima even when this
-            // block sticks out: the fill descends into them.
-            for o in 0..8 {
-                let c = [
-                    2 * b[0] + (o & 1),
-                    2 * b[1] + ((o >> 1) & 1),
-                    2 * b[2] + (o >> 2),
-                ];
-                if (0..3).all(|a| c[a] < self.bdims[k - 1][a]) {
-                    m = m.min(self.least(lam, k - 1, c));
-                }
+        // Children inside the grid need their minima even when this block
+        // sticks out: the fill descends into them.
+        if k > 1 {
+            for c in self.children(k, b) {
+                self.least(lam, k - 1, c);
             }
         }
-        if out {
-            m = 0;
-        }
+        let m = self.child_min(lam, k, b);
         let i = self.idx(k, b);
         self.min[k][i] = m;
         m
@@ -378,12 +364,7 @@ impl Pyramid {
             }
             return;
         }
-        for o in 0..8 {
-            let c = [
-                2 * b[0] + (o & 1),
-                2 * b[1] + ((o >> 1) & 1),
-                2 * b[2] + (o >> 2),
-            ];
+        for c in self.children(k, b) {
             self.fill(lam, k - 1, c, work.as_deref_mut());
         }
     }

@@ -48,6 +48,21 @@ impl VoxelGrid {
         g
     }
 
+    /// A ball `diameter` voxels across in a grid of that side, tissue of
+    /// material 0.
+    pub fn ball(diameter: u32, voxel_size: f64) -> Self {
+        let mut g = Self::new([diameter; 3], voxel_size);
+        let r = diameter as f64 / 2.0;
+        g.paint(
+            &Shape::Sphere {
+                center: [r; 3],
+                radius: r,
+            },
+            |_| 1,
+        );
+        g
+    }
+
     /// Grid size in voxels.
     pub fn dims(&self) -> [u32; 3] {
         self.dims
@@ -133,12 +148,7 @@ mod tests {
 
     #[test]
     fn sphere_of_diameter_64_spans_64_voxels() {
-        let mut g = VoxelGrid::new([64, 64, 64], 1e-3);
-        let s = Shape::Sphere {
-            center: [32.0; 3],
-            radius: 32.0,
-        };
-        g.paint(&s, |_| 1);
+        let g = VoxelGrid::ball(64, 1e-3);
         let row: usize = (0..64).filter(|&i| g.occupied([i, 32, 32])).count();
         assert_eq!(row, 64);
         // Volume close to 4/3 π r³.

@@ -1,7 +1,10 @@
-//! Solids in voxel coordinates, tested at voxel centres.
+//! Solids, tested at voxel centres.
 
-/// A solid in voxel coordinates.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A solid, in voxel coordinates once a scene is loaded (in a scene file,
+/// in the scene's `units`). A voxel belongs to it when the voxel's centre
+/// does.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Shape {
     /// Axis-aligned box `min <= p <= max`.
     Box { min: [f64; 3], max: [f64; 3] },
