@@ -9,6 +9,8 @@
 //! - [`layout`]: the gradational element layout (paper §2.3) and its
 //!   multi-layer look-up table (§3.1), the full voxel model for comparison,
 //!   and the invariants every layout must keep.
+//! - [`model`]: the elastic element model and its dynamics, the rigid
+//!   tool, and the step as the paper's five timed phases.
 //!
 //! Data sits apart from the algorithms over it: a [`layout::Layout`] is
 //! plain data built once by [`layout::build`]; later stages (the elastic
@@ -29,4 +31,5 @@
 
 pub mod config;
 pub mod layout;
+pub mod model;
 pub mod volume;

@@ -40,6 +40,10 @@ pub struct Scene {
     pub max_level: u8,
     /// Room reserved for topology change.
     pub capacity: Capacity,
+    /// Step parameters of the elastic model.
+    pub params: crate::model::Params,
+    /// The rigid tool's shape, metres.
+    pub tool: crate::model::ToolShape,
 }
 
 /// Checked material constants.

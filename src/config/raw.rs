@@ -33,6 +33,12 @@ pub struct SceneFile {
     /// Element layout options.
     #[serde(default)]
     pub layout: LayoutFile,
+    /// Dynamics of the elastic model.
+    #[serde(default)]
+    pub model: ModelFile,
+    /// The rigid tool.
+    #[serde(default)]
+    pub tool: ToolFile,
 }
 
 /// Units of coordinates in shapes, regions and anchors.
@@ -163,4 +169,60 @@ impl Default for CapacityFile {
             vertices: 2.0,
         }
     }
+}
+
+/// Dynamics of the elastic model.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Model")]
+pub struct ModelFile {
+    /// Stiffness mode (default: `Bounded(alpha: 1.0)`).
+    pub mode: ModeFile,
+    /// Gravity, m/s² (default: `(0, 0, -9.81)`).
+    pub gravity: [f64; 3],
+    /// Time step of one model step, s (default: `0.001`).
+    pub timestep: f64,
+    /// Rotation-extraction iterations per element per step (default: `2`).
+    pub rotation_iterations: i64,
+}
+
+impl Default for ModelFile {
+    fn default() -> Self {
+        let p = crate::model::Params::default();
+        Self {
+            mode: ModeFile::Bounded { alpha: 1.0 },
+            gravity: p.gravity,
+            timestep: p.timestep,
+            rotation_iterations: p.rotation_iterations as i64,
+        }
+    }
+}
+
+/// Stiffness mode.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ModeFile {
+    /// The plain force model (stable below the critical time step).
+    Force,
+    /// Element stiffness capped at `alpha` of the one-step stiffness.
+    Bounded { alpha: f64 },
+}
+
+/// The rigid tool.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Tool")]
+pub struct ToolFile {
+    /// Its shape, in the scene's `units` (default: a sphere of radius
+    /// 4 voxels).
+    pub shape: Option<ToolShapeFile>,
+}
+
+/// Shape of the rigid tool.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ToolShapeFile {
+    /// Ball.
+    Sphere { radius: f64 },
+    /// Segment along the tool's local z axis, `2 · half_length` long,
+    /// swept by a ball.
+    Capsule { radius: f64, half_length: f64 },
 }

@@ -6,7 +6,11 @@ use std::path::{Path, PathBuf};
 
 use super::error::{Location, SceneError};
 use super::locate::{self, Seg};
-use super::raw::{AnchorFile, MaterialFile, MaterialPatch, SceneFile, ShapeOp, Units, VolumeFile};
+use super::raw::{
+    AnchorFile, MaterialFile, MaterialPatch, ModeFile, ModelFile, SceneFile, ShapeOp, ToolFile,
+    ToolShapeFile, Units, VolumeFile,
+};
+use crate::model::{Mode, Params, ToolShape};
 use super::{Anchor, Capacity, Material, Scene};
 use crate::volume::{self, EMPTY, MAX_DIM, MAX_VOXELS, Shape, VoxelGrid};
 
@@ -210,6 +214,9 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, SceneError> {
         ));
     }
 
+    let params = model_params(ctx, &root.k("model"), &f.model)?;
+    let tool = tool_shape(ctx, &root.k("tool").k("shape"), &f.tool, voxel_size, scale)?;
+
     Ok(Scene {
         name,
         file: ctx.file.to_path_buf(),
@@ -218,6 +225,8 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, SceneError> {
         anchors,
         max_level,
         capacity,
+        params,
+        tool,
     })
 }
 
@@ -437,6 +446,72 @@ fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, SceneE
                 normal: normal.map(|x| x / len),
             }
         }
+    })
+}
+
+/// Allowed ranges of the model keys.
+pub const TIMESTEP: (f64, bool, f64) = (0.0, true, 0.1);
+pub const ALPHA: (f64, bool, f64) = (0.0, true, 1.0);
+pub const GRAVITY: (f64, bool, f64) = (-1000.0, false, 1000.0);
+
+fn model_params(ctx: &Ctx, p: &P, m: &ModelFile) -> Result<Params, SceneError> {
+    let mode = match m.mode {
+        ModeFile::Force => Mode::Force,
+        ModeFile::Bounded { alpha } => Mode::Bounded {
+            alpha: ctx.range(&p.k("mode").k("alpha"), alpha, ALPHA, "alpha")?,
+        },
+    };
+    let g = p.k("gravity");
+    let iters = m.rotation_iterations;
+    if !(1..=20).contains(&iters) {
+        return Err(ctx.invalid(
+            &p.k("rotation_iterations"),
+            format!("rotation iterations must be in 1..=20, got {iters}"),
+        ));
+    }
+    Ok(Params {
+        mode,
+        gravity: [
+            ctx.range(&g.i(0), m.gravity[0], GRAVITY, "gravity (m/s²)")?,
+            ctx.range(&g.i(1), m.gravity[1], GRAVITY, "gravity (m/s²)")?,
+            ctx.range(&g.i(2), m.gravity[2], GRAVITY, "gravity (m/s²)")?,
+        ],
+        timestep: ctx.range(&p.k("timestep"), m.timestep, TIMESTEP, "the time step (s)")?,
+        rotation_iterations: iters as u32,
+    })
+}
+
+/// Default tool radius, voxels.
+pub const TOOL_RADIUS_VOXELS: f64 = 4.0;
+
+fn tool_shape(
+    ctx: &Ctx,
+    p: &P,
+    t: &ToolFile,
+    voxel_size: f64,
+    scale: f64,
+) -> Result<ToolShape, SceneError> {
+    // Lengths in voxels (the scene's units times `scale`), then metres.
+    let metres = |v: f64| (v * scale * voxel_size) as f32;
+    Ok(match t.shape {
+        None => ToolShape::Sphere {
+            radius: (TOOL_RADIUS_VOXELS * voxel_size) as f32,
+        },
+        Some(ToolShapeFile::Sphere { radius }) => ToolShape::Sphere {
+            radius: metres(ctx.positive(&p.k("radius"), radius, "the tool radius")?),
+        },
+        Some(ToolShapeFile::Capsule {
+            radius,
+            half_length,
+        }) => ToolShape::Capsule {
+            radius: metres(ctx.positive(&p.k("radius"), radius, "the tool radius")?),
+            half_length: metres(ctx.range(
+                &p.k("half_length"),
+                half_length,
+                (0.0, false, 1e6),
+                "the half length",
+            )?),
+        },
     })
 }
 

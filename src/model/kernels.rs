@@ -1,0 +1,337 @@
+//! The inner loops of the step. Each loop over lanes is written on
+//! fixed-size arrays so that the compiler turns it into SIMD; on x86-64
+//! the same code is compiled a second time with AVX2 and FMA and chosen at
+//! run time when the processor has them.
+
+use super::tool::{Feedback, Tool, closest_on_segment};
+use super::{LANES, Model, State, Workspace};
+
+const L: usize = LANES;
+type Lanes = [f32; L];
+
+#[inline(always)]
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA { a.mul_add(b, c) } else { a * b + c }
+}
+
+/// True when the AVX2 + FMA versions can run here (checked once).
+fn have_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::sync::OnceLock;
+        static HAVE: OnceLock<bool> = OnceLock::new();
+        *HAVE.get_or_init(|| {
+            std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Phase (a): every element's rotation (warm-started) and its forces on
+/// its vertices, into `ws.out`. Returns the number of element lanes done.
+pub fn elastic(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if have_avx2_fma() {
+        // SAFETY: the processor has AVX2 and FMA (checked above).
+        return unsafe { elastic_avx2(model, state, ws) };
+    }
+    elastic_body::<false>(model, state, ws)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn elastic_avx2(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
+    elastic_body::<true>(model, state, ws)
+}
+
+#[inline(always)]
+fn elastic_body<const FMA: bool>(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
+    let iters = model.params.rotation_iterations;
+    let [ux, uy, uz] = &state.u;
+    for (b, batch) in model.batches.iter().enumerate() {
+        let n = batch.n as usize;
+        let s0 = batch.slot0 as usize;
+        let idx = &model.idx[s0 * L..(s0 + n) * L];
+        let r0 = &model.r0[s0 * 3 * L..(s0 + n) * 3 * L];
+        let out = &mut ws.out[s0 * 3 * L..(s0 + n) * 3 * L];
+        let q = &mut state.q[b * 4 * L..(b + 1) * 4 * L];
+        let arest = &model.arest[b * 6 * L..(b + 1) * 6 * L];
+        let scale = &model.scale[b * L..(b + 1) * L];
+
+        // Σ u and A = Arest + Σ u R0ᵀ (Σ R0 = 0, so the centre drops out).
+        let mut sum = [[0f32; L]; 3];
+        let mut a = [[0f32; L]; 9];
+        for i in 0..n {
+            let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
+            let r = &r0[i * 3 * L..(i + 1) * 3 * L];
+            for c in 0..3 {
+                for l in 0..L {
+                    sum[c][l] += g[c][l];
+                }
+            }
+            for row in 0..3 {
+                for col in 0..3 {
+                    for l in 0..L {
+                        a[row * 3 + col][l] = madd::<FMA>(g[row][l], r[col * L + l], a[row * 3 + col][l]);
+                    }
+                }
+            }
+        }
+        for l in 0..L {
+            let (xx, yy, zz) = (arest[l], arest[L + l], arest[2 * L + l]);
+            let (xy, xz, yz) = (arest[3 * L + l], arest[4 * L + l], arest[5 * L + l]);
+            a[0][l] += xx;
+            a[4][l] += yy;
+            a[8][l] += zz;
+            a[1][l] += xy;
+            a[3][l] += xy;
+            a[2][l] += xz;
+            a[6][l] += xz;
+            a[5][l] += yz;
+            a[7][l] += yz;
+        }
+        let rot = rotation::<FMA>(&a, q, iters);
+
+        // Forces: s (g − x) = s ((R − I) R0 + ū − u).
+        let inv_n = 1.0 / n as f32;
+        let mean = sum.map(|s| s.map(|x| x * inv_n));
+        for i in 0..n {
+            let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
+            let r = &r0[i * 3 * L..(i + 1) * 3 * L];
+            let o = &mut out[i * 3 * L..(i + 1) * 3 * L];
+            for row in 0..3 {
+                for l in 0..L {
+                    let mut d = mean[row][l] - g[row][l] - r[row * L + l];
+                    d = madd::<FMA>(rot[row * 3][l], r[l], d);
+                    d = madd::<FMA>(rot[row * 3 + 1][l], r[L + l], d);
+                    d = madd::<FMA>(rot[row * 3 + 2][l], r[2 * L + l], d);
+                    o[row * L + l] = scale[l] * d;
+                }
+            }
+        }
+    }
+    model.batches.len() * L
+}
+
+#[inline(always)]
+fn gather(idx: &[u32], ux: &[f32], uy: &[f32], uz: &[f32]) -> [Lanes; 3] {
+    let mut g = [[0f32; L]; 3];
+    for l in 0..L {
+        let k = idx[l] as usize;
+        debug_assert!(k < ux.len() && k < uy.len() && k < uz.len());
+        // SAFETY: every index in `Model::idx` is below the vertex count
+        // plus one (the dummy), the length of each displacement array;
+        // `Model::new` writes only such indices.
+        unsafe {
+            g[0][l] = *ux.get_unchecked(k);
+            g[1][l] = *uy.get_unchecked(k);
+            g[2][l] = *uz.get_unchecked(k);
+        }
+    }
+    g
+}
+
+/// The rotational part of `a` (row-major 3×3 per lane), by the iteration
+/// that turns `R` by `Σ_k R_k × a_k / |Σ_k R_k · a_k|` (columns `k`):
+/// its fixed point makes `Rᵀ a` symmetric, which is eq. 1's vanishing
+/// moment. Each turn is applied as the unit quaternion `(1, ω/2)`
+/// normalised — an under-relaxed step for large ω, so it never
+/// overshoots, and it stays a rotation (no reflection) when the element
+/// is inverted or flat. `q` (w x y z per lane) is the warm start and
+/// receives the result; the returned matrix is its rotation.
+#[inline(always)]
+fn rotation<const FMA: bool>(a: &[Lanes; 9], q: &mut [f32], iters: u32) -> [Lanes; 9] {
+    let mut r = quat_to_matrix(q);
+    for _ in 0..iters {
+        for l in 0..L {
+            let col = |m: &[Lanes; 9], k: usize| [m[k][l], m[3 + k][l], m[6 + k][l]];
+            let (mut wx, mut wy, mut wz, mut dot) = (0f32, 0f32, 0f32, 0f32);
+            for k in 0..3 {
+                let (p, s) = (col(&r, k), col(a, k));
+                wx += p[1] * s[2] - p[2] * s[1];
+                wy += p[2] * s[0] - p[0] * s[2];
+                wz += p[0] * s[1] - p[1] * s[0];
+                dot = madd::<FMA>(p[0], s[0], madd::<FMA>(p[1], s[1], madd::<FMA>(p[2], s[2], dot)));
+            }
+            let f = 0.5 / (dot.abs() + 1e-30);
+            let (hx, hy, hz) = (wx * f, wy * f, wz * f);
+            let (w, x, y, z) = (q[l], q[L + l], q[2 * L + l], q[3 * L + l]);
+            let nw = w - hx * x - hy * y - hz * z;
+            let nx = x + hx * w + (hy * z - hz * y);
+            let ny = y + hy * w + (hz * x - hx * z);
+            let nz = z + hz * w + (hx * y - hy * x);
+            let inv = 1.0 / (nw * nw + nx * nx + ny * ny + nz * nz).sqrt();
+            q[l] = nw * inv;
+            q[L + l] = nx * inv;
+            q[2 * L + l] = ny * inv;
+            q[3 * L + l] = nz * inv;
+        }
+        r = quat_to_matrix(q);
+    }
+    r
+}
+
+#[inline(always)]
+fn quat_to_matrix(q: &[f32]) -> [Lanes; 9] {
+    let mut r = [[0f32; L]; 9];
+    for l in 0..L {
+        let (w, x, y, z) = (q[l], q[L + l], q[2 * L + l], q[3 * L + l]);
+        r[0][l] = 1.0 - 2.0 * (y * y + z * z);
+        r[1][l] = 2.0 * (x * y - w * z);
+        r[2][l] = 2.0 * (x * z + w * y);
+        r[3][l] = 2.0 * (x * y + w * z);
+        r[4][l] = 1.0 - 2.0 * (x * x + z * z);
+        r[5][l] = 2.0 * (y * z - w * x);
+        r[6][l] = 2.0 * (x * z - w * y);
+        r[7][l] = 2.0 * (y * z + w * x);
+        r[8][l] = 1.0 - 2.0 * (x * x + y * y);
+    }
+    r
+}
+
+/// Phase (c): each vertex's elastic force, the sum of its elements'.
+/// Returns the number of element-vertex terms summed.
+pub fn summation(model: &Model, ws: &mut Workspace) -> usize {
+    let out = &ws.out;
+    let [fx, fy, fz] = &mut ws.force;
+    for v in 0..model.nv {
+        let (a, b) = (model.inc_start[v] as usize, model.inc_start[v + 1] as usize);
+        let (mut x, mut y, mut z) = (0f32, 0f32, 0f32);
+        for &o in &model.inc[a..b] {
+            let o = o as usize;
+            x += out[o];
+            y += out[o + L];
+            z += out[o + 2 * L];
+        }
+        fx[v] = x;
+        fy[v] = y;
+        fz[v] = z;
+    }
+    model.inc.len()
+}
+
+/// Phase (d): semi-implicit Euler with damping, gravity and anchors:
+/// `v ← (v + dt (f/m + g)) · exp(−c dt)`, `u ← u + dt v`; fixed vertices
+/// keep `u` and `v`. Returns the number of vertices updated.
+pub fn update(model: &Model, state: &mut State, ws: &Workspace) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if have_avx2_fma() {
+        // SAFETY: the processor has AVX2 and FMA (checked above).
+        return unsafe { update_avx2(model, state, ws) };
+    }
+    update_body::<false>(model, state, ws)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn update_avx2(model: &Model, state: &mut State, ws: &Workspace) -> usize {
+    update_body::<true>(model, state, ws)
+}
+
+#[inline(always)]
+fn update_body<const FMA: bool>(model: &Model, state: &mut State, ws: &Workspace) -> usize {
+    let n = model.nv;
+    let dt = model.params.timestep as f32;
+    let g = model.params.gravity.map(|x| x as f32);
+    let (im, free, damp) = (&model.inv_mass[..n], &model.free[..n], &model.damp[..n]);
+    let mut max2 = 0f32;
+    for c in 0..3 {
+        let (u, v, f) = (&mut state.u[c][..n], &mut state.v[c][..n], &ws.force[c][..n]);
+        for i in 0..n {
+            let acc = madd::<FMA>(f[i], im[i], g[c] * free[i]);
+            let vel = madd::<FMA>(dt, acc, v[i]) * damp[i];
+            v[i] = vel;
+            u[i] = madd::<FMA>(dt * free[i], vel, u[i]);
+        }
+    }
+    let (ux, uy, uz) = (&state.u[0][..n], &state.u[1][..n], &state.u[2][..n]);
+    for i in 0..n {
+        max2 = max2.max(ux[i] * ux[i] + uy[i] * uy[i] + uz[i] * uz[i]);
+    }
+    state.max_disp = max2.sqrt();
+    n
+}
+
+/// Phase (e): push every vertex inside the tool out to its surface; the
+/// push is a position change `Δx`, with `Δx / dt` added to the velocity,
+/// i.e. a force `m Δx / dt²` on the vertex. Only vertices in broad-phase
+/// cells near the tool are looked at. Returns the feedback and the number
+/// of vertices tested.
+pub fn collision(model: &Model, state: &mut State, tool: &Tool) -> (Feedback, usize) {
+    let mut fb = Feedback::default();
+    let margin = state.max_disp;
+    let (lo, hi) = tool.bounds(margin);
+    let Some((c0, c1)) = model.grid.cells(lo, hi) else {
+        return (fb, 0);
+    };
+    let (a, b) = tool.segment();
+    let r = tool.shape.radius();
+    let dt = model.params.timestep as f32;
+    let inv_dt = 1.0 / dt;
+    let g = &model.grid;
+    let mut tested = 0;
+    for z in c0[2]..=c1[2] {
+        for y in c0[1]..=c1[1] {
+            let row = (g.dims[0] * (y + g.dims[1] * z)) as usize;
+            let (s, e) = (g.start[row + c0[0] as usize] as usize, g.start[row + c1[0] as usize + 1] as usize);
+            for &v in &g.vertices[s..e] {
+                let v = v as usize;
+                tested += 1;
+                if model.free[v] == 0.0 {
+                    continue;
+                }
+                let x = state.position(model, v);
+                let c = closest_on_segment(x, a, b);
+                let d = [x[0] - c[0], x[1] - c[1], x[2] - c[2]];
+                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if d2 >= r * r {
+                    continue;
+                }
+                let len = d2.sqrt();
+                // A vertex on the core itself is pushed up (+z).
+                let n = if len > 0.0 { d.map(|x| x / len) } else { [0.0, 0.0, 1.0] };
+                let depth = r - len;
+                let m = model.mass[v] as f64;
+                let mut f = [0f64; 3];
+                for k in 0..3 {
+                    let dx = n[k] * depth;
+                    state.u[k][v] += dx;
+                    state.v[k][v] += dx * inv_dt;
+                    f[k] = m * dx as f64 / (dt as f64 * dt as f64);
+                }
+                let arm = [0, 1, 2].map(|k| (x[k] + n[k] * depth - tool.position[k]) as f64);
+                for k in 0..3 {
+                    fb.force[k] -= f[k];
+                }
+                fb.torque[0] -= arm[1] * f[2] - arm[2] * f[1];
+                fb.torque[1] -= arm[2] * f[0] - arm[0] * f[2];
+                fb.torque[2] -= arm[0] * f[1] - arm[1] * f[0];
+                fb.contacts += 1;
+            }
+        }
+    }
+    (fb, tested)
+}
+
+/// Elastic energy `½ Σ_e s_e Σ_i |g_i − x_i|²` of the forces in `ws`
+/// (after [`elastic`]), J.
+pub fn elastic_energy(model: &Model, ws: &Workspace) -> f64 {
+    let mut e = 0f64;
+    for (b, batch) in model.batches.iter().enumerate() {
+        for i in 0..batch.n as usize {
+            let slot = batch.slot0 as usize + i;
+            for l in 0..L {
+                let s = model.scale[b * L + l];
+                if s > 0.0 {
+                    let o = slot * 3 * L + l;
+                    let f2: f64 = (0..3).map(|c| (ws.out[o + c * L] as f64).powi(2)).sum();
+                    e += 0.5 * f2 / s as f64;
+                }
+            }
+        }
+    }
+    e
+}

@@ -1,0 +1,273 @@
+//! The elastic element model (paper §2.1–2.2) and its dynamics, with the
+//! rigid tool (§3.4), as the five timed phases of §3.5: (a) elastic force,
+//! (b) reconstruction, (c) force summation, (d) velocity and position
+//! update, (e) collision.
+//!
+//! **Contract of a step.** [`step`] allocates nothing, takes no lock and
+//! makes no system call other than reading the clock it is given: every
+//! buffer it touches is in [`Model`], [`State`] or [`Workspace`], sized
+//! when they are made.
+//!
+//! - [`Model`] is the static part, built once from a
+//!   [`crate::layout::Layout`]: elements batched by vertex count into
+//!   groups of [`LANES`] (structure of arrays, one lane per element), rest
+//!   shapes, stiffness per element, vertex masses, the vertex→element
+//!   incidence for the summation, and a broad-phase grid.
+//! - [`State`] is what a step changes: vertex displacements from rest and
+//!   velocities, and each element's rotation (the warm start of the next
+//!   rotation extraction).
+//! - [`Workspace`] is scratch: per-element-vertex forces and per-vertex
+//!   sums.
+//!
+//! The element (eq. 1): with rest offsets `R0_i` from the element's centre
+//! and current offsets `r_i`, the rotation `R` is the rotational part of
+//! `A = Σ r_i R0_iᵀ`, which makes `Σ r_i × R R0_i` vanish; goals are
+//! `c + R R0_i` and forces `s_e (goal − x)`. Each element shares its mass
+//! equally among its vertices, so its centre of mass is the mean of its
+//! vertices, and the forces of an element sum to zero with zero moment:
+//! momentum is conserved. Everything is computed on displacements from
+//! rest, so single precision loses nothing at rest and little anywhere.
+//! See `docs/model.md`.
+
+mod build;
+mod kernels;
+mod params;
+mod step;
+mod tool;
+
+pub use build::ModelError;
+pub use params::{Mode, Params};
+pub use step::{PhaseClock, Phases, StepReport, WallClock, step};
+pub use tool::{Feedback, Tool, ToolShape};
+
+/// The phases one at a time, for benches and tests; [`step`] runs them in
+/// order with their timing.
+pub mod phases {
+    pub use super::kernels::{collision, elastic, elastic_energy, summation, update};
+}
+
+/// Elements per batch: one SIMD lane each.
+pub const LANES: usize = 8;
+
+/// One batch of [`LANES`] elements with the same vertex count.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Batch {
+    /// Vertices per element.
+    pub n: u32,
+    /// First slot: element-vertex arrays hold `n` slots of `LANES` per
+    /// batch, in batch order.
+    pub slot0: u32,
+}
+
+/// The static part of the model.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub(crate) params: Params,
+    pub(crate) voxel_size: f64,
+    /// Real vertices; arrays below have one more, a dummy that padding
+    /// lanes point at.
+    pub(crate) nv: usize,
+    pub(crate) elements: usize,
+    pub(crate) rest: [Vec<f32>; 3],
+    pub(crate) mass: Vec<f32>,
+    pub(crate) inv_mass: Vec<f32>,
+    /// 1 for free vertices, 0 for fixed ones (and the dummy).
+    pub(crate) free: Vec<f32>,
+    /// Velocity factor per step, `exp(−damping · dt)`.
+    pub(crate) damp: Vec<f32>,
+    pub(crate) damping: Vec<f32>,
+    pub(crate) batches: Vec<Batch>,
+    /// Per slot and lane: vertex index.
+    pub(crate) idx: Vec<u32>,
+    /// Per slot, component and lane: rest offset from the element centre, m.
+    pub(crate) r0: Vec<f32>,
+    /// Per batch, 6 components (xx yy zz xy xz yz) and lane: `Σ R0 R0ᵀ`.
+    pub(crate) arest: Vec<f32>,
+    /// Per batch and lane: size-scaled stiffness `k_e`, N/m.
+    pub(crate) stiffness: Vec<f32>,
+    /// Per batch and lane: element mass, kg (0 for padding).
+    pub(crate) element_mass: Vec<f32>,
+    /// Per batch and lane: the force scale `s_e` of the current params.
+    pub(crate) scale: Vec<f32>,
+    /// Per batch and lane: the layout element, or `u32::MAX` for padding.
+    pub(crate) lane_element: Vec<u32>,
+    /// CSR over vertices: offsets into the per-slot force buffer.
+    pub(crate) inc_start: Vec<u32>,
+    pub(crate) inc: Vec<u32>,
+    pub(crate) grid: build::RestGrid,
+}
+
+/// What a step changes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    /// Displacement from rest per vertex, m (plus the dummy).
+    pub u: [Vec<f32>; 3],
+    /// Velocity per vertex, m/s.
+    pub v: [Vec<f32>; 3],
+    /// Per batch, component (w x y z) and lane: element rotation.
+    pub(crate) q: Vec<f32>,
+    /// Largest |u| after the last update, m (for the broad phase).
+    pub(crate) max_disp: f32,
+}
+
+/// Scratch for a step.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    /// Per slot, component and lane: force of an element on a vertex, N.
+    pub(crate) out: Vec<f32>,
+    /// Per vertex: summed elastic force, N.
+    pub(crate) force: [Vec<f32>; 3],
+}
+
+impl Model {
+    /// Number of elements.
+    pub fn element_count(&self) -> usize {
+        self.elements
+    }
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.nv
+    }
+    /// Voxel edge, m.
+    pub fn voxel_size(&self) -> f64 {
+        self.voxel_size
+    }
+    /// The step parameters in force.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Rest position of vertex `i`, m.
+    pub fn rest_position(&self, i: usize) -> [f32; 3] {
+        [self.rest[0][i], self.rest[1][i], self.rest[2][i]]
+    }
+    /// Mass of vertex `i`, kg.
+    pub fn vertex_mass(&self, i: usize) -> f32 {
+        self.mass[i]
+    }
+    /// True when vertex `i` is held by an anchor.
+    pub fn is_fixed(&self, i: usize) -> bool {
+        self.free[i] == 0.0
+    }
+    /// Number of batches (of [`LANES`] elements).
+    pub fn batch_count(&self) -> usize {
+        self.batches.len()
+    }
+
+    /// The largest time step at which the plain force model
+    /// ([`Mode::Force`]) stays stable: `2 / ω_max` with
+    /// `ω_max² = max over vertices of Σ k_e / m_i` (Gershgorin's bound on
+    /// the stiffness over the mass). `Mode::Bounded` has no such limit.
+    pub fn critical_timestep(&self) -> f64 {
+        let mut ksum = vec![0f64; self.nv + 1];
+        for (b, batch) in self.batches.iter().enumerate() {
+            for i in 0..batch.n as usize {
+                let slot = batch.slot0 as usize + i;
+                for l in 0..LANES {
+                    let k = self.stiffness[b * LANES + l] as f64;
+                    ksum[self.idx[slot * LANES + l] as usize] += k;
+                }
+            }
+        }
+        let w2 = (0..self.nv)
+            .filter(|&i| self.free[i] != 0.0)
+            .map(|i| ksum[i] * self.inv_mass[i] as f64)
+            .fold(0.0, f64::max);
+        if w2 > 0.0 { 2.0 / w2.sqrt() } else { f64::INFINITY }
+    }
+
+    /// Changes the step parameters: recomputes each element's force scale
+    /// and each vertex's damping factor (no allocation).
+    pub fn set_params(&mut self, params: Params) {
+        self.params = params;
+        let dt = params.timestep;
+        for (b, batch) in self.batches.iter().enumerate() {
+            for l in 0..LANES {
+                let i = b * LANES + l;
+                let k = self.stiffness[i] as f64;
+                self.scale[i] = match params.mode {
+                    Mode::Force => k,
+                    Mode::Bounded { alpha } => {
+                        let cap = alpha * self.element_mass[i] as f64 / (batch.n as f64 * dt * dt);
+                        k.min(cap)
+                    }
+                } as f32;
+            }
+        }
+        for (d, &c) in self.damp.iter_mut().zip(&self.damping) {
+            *d = (-(c as f64) * dt).exp() as f32;
+        }
+    }
+}
+
+impl State {
+    /// At rest: no displacement, no velocity, every rotation the identity.
+    pub fn new(model: &Model) -> Self {
+        let n = model.nv + 1;
+        let mut q = vec![0f32; model.batches.len() * 4 * LANES];
+        for b in 0..model.batches.len() {
+            q[b * 4 * LANES..b * 4 * LANES + LANES].fill(1.0);
+        }
+        Self {
+            u: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            v: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            q,
+            max_disp: 0.0,
+        }
+    }
+
+    /// Current position of vertex `i`, m.
+    pub fn position(&self, model: &Model, i: usize) -> [f32; 3] {
+        [0, 1, 2].map(|c| model.rest[c][i] + self.u[c][i])
+    }
+
+    /// Linear momentum, kg·m/s.
+    pub fn momentum(&self, model: &Model) -> [f64; 3] {
+        let mut p = [0f64; 3];
+        for i in 0..model.nv {
+            for (c, pc) in p.iter_mut().enumerate() {
+                *pc += model.mass[i] as f64 * self.v[c][i] as f64;
+            }
+        }
+        p
+    }
+
+    /// Angular momentum about the origin, kg·m²/s.
+    pub fn angular_momentum(&self, model: &Model) -> [f64; 3] {
+        let mut l = [0f64; 3];
+        for i in 0..model.nv {
+            let x = self.position(model, i).map(|c| c as f64);
+            let v = [0, 1, 2].map(|c| self.v[c][i] as f64);
+            let m = model.mass[i] as f64;
+            l[0] += m * (x[1] * v[2] - x[2] * v[1]);
+            l[1] += m * (x[2] * v[0] - x[0] * v[2]);
+            l[2] += m * (x[0] * v[1] - x[1] * v[0]);
+        }
+        l
+    }
+
+    /// Kinetic energy, J.
+    pub fn kinetic_energy(&self, model: &Model) -> f64 {
+        (0..model.nv)
+            .map(|i| {
+                let v2: f64 = (0..3).map(|c| (self.v[c][i] as f64).powi(2)).sum();
+                0.5 * model.mass[i] as f64 * v2
+            })
+            .sum()
+    }
+}
+
+impl Workspace {
+    /// Summed elastic force per vertex after [`phases::summation`], N.
+    pub fn force(&self) -> &[Vec<f32>; 3] {
+        &self.force
+    }
+
+    /// Scratch sized for `model`.
+    pub fn new(model: &Model) -> Self {
+        let slots: usize = model.batches.iter().map(|b| b.n as usize).sum();
+        Self {
+            out: vec![0.0; slots * 3 * LANES],
+            force: [vec![0.0; model.nv], vec![0.0; model.nv], vec![0.0; model.nv]],
+        }
+    }
+}

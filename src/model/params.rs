@@ -1,0 +1,45 @@
+//! Parameters of the elastic model's step, with their defaults.
+
+/// How element stiffness enters the update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Mode {
+    /// The paper's force model: each element pulls its vertices toward its
+    /// goals with `k_e (g − x)`, `k_e` the material stiffness scaled to the
+    /// element's size. Explicit, so stable only while the time step is
+    /// below [`crate::model::Model::critical_timestep`].
+    Force,
+    /// Each element's stiffness is capped at `alpha` times the stiffness
+    /// that would move its vertices all the way to its goals in one step
+    /// (`alpha · m_e / (n_e · dt²)`), as shape matching does: bounded at
+    /// any time step for `alpha` in `(0, 1]`; elements stiffer than the
+    /// cap respond as stiff as a step allows.
+    Bounded {
+        /// Fraction of the one-step stiffness, in `(0, 1]`.
+        alpha: f64,
+    },
+}
+
+/// Step parameters. Every field's default is in its doc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params {
+    /// Stiffness mode (default: `Bounded { alpha: 1.0 }`).
+    pub mode: Mode,
+    /// Gravity, m/s² (default: `[0.0, 0.0, -9.81]`).
+    pub gravity: [f64; 3],
+    /// Time step of one model step, s (default: `0.001`).
+    pub timestep: f64,
+    /// Rotation-extraction iterations per element per step, warm-started
+    /// from the last step (default: `2`).
+    pub rotation_iterations: u32,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            mode: Mode::Bounded { alpha: 1.0 },
+            gravity: [0.0, 0.0, -9.81],
+            timestep: 0.001,
+            rotation_iterations: 2,
+        }
+    }
+}

@@ -1,0 +1,104 @@
+//! One model step: the paper's five phases, each timed on a clock the
+//! caller gives (wall time, or a virtual clock that charges fixed costs).
+
+use std::time::Instant;
+
+use super::kernels;
+use super::tool::{Feedback, Tool};
+use super::{Model, State, Workspace};
+
+/// A source of time for phase accounting, in nanoseconds.
+pub trait PhaseClock {
+    /// Time now, ns, monotonic.
+    fn now_ns(&mut self) -> u64;
+}
+
+/// Wall time from a monotonic clock (`Instant`, a vDSO read on Linux).
+#[derive(Debug, Clone, Copy)]
+pub struct WallClock(Instant);
+
+impl Default for WallClock {
+    fn default() -> Self {
+        Self(Instant::now())
+    }
+}
+
+impl PhaseClock for WallClock {
+    fn now_ns(&mut self) -> u64 {
+        self.0.elapsed().as_nanos() as u64
+    }
+}
+
+/// Per-phase figures of one step, in the paper's order: (a) elastic,
+/// (b) reconstruction, (c) summation, (d) update, (e) collision.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Phases {
+    pub elastic: u64,
+    pub reconstruction: u64,
+    pub summation: u64,
+    pub update: u64,
+    pub collision: u64,
+}
+
+impl Phases {
+    /// Sum of the five.
+    pub fn total(&self) -> u64 {
+        self.elastic + self.reconstruction + self.summation + self.update + self.collision
+    }
+    /// Adds `other` field by field.
+    pub fn add(&mut self, other: &Phases) {
+        self.elastic += other.elastic;
+        self.reconstruction += other.reconstruction;
+        self.summation += other.summation;
+        self.update += other.update;
+        self.collision += other.collision;
+    }
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepReport {
+    /// Duration of each phase on the given clock, ns.
+    pub ns: Phases,
+    /// Work of each phase: element lanes, (reconstruction operations),
+    /// element-vertex terms summed, vertices updated, vertices tested
+    /// against the tool. A virtual clock charges these.
+    pub work: Phases,
+    /// The tool's feedback (zero without a tool).
+    pub feedback: Feedback,
+}
+
+/// Advances `state` by one time step of `model.params().timestep`.
+/// Allocates nothing (see the module's contract).
+pub fn step(
+    model: &Model,
+    state: &mut State,
+    ws: &mut Workspace,
+    tool: Option<&Tool>,
+    clock: &mut impl PhaseClock,
+) -> StepReport {
+    let mut r = StepReport::default();
+    let t0 = clock.now_ns();
+    r.work.elastic = kernels::elastic(model, state, ws) as u64;
+    let t1 = clock.now_ns();
+    // (b) Reconstruction lands with the cutting part; timed from now on.
+    let t2 = clock.now_ns();
+    r.work.summation = kernels::summation(model, ws) as u64;
+    let t3 = clock.now_ns();
+    r.work.update = kernels::update(model, state, ws) as u64;
+    let t4 = clock.now_ns();
+    if let Some(tool) = tool {
+        let (fb, tested) = kernels::collision(model, state, tool);
+        r.feedback = fb;
+        r.work.collision = tested as u64;
+    }
+    let t5 = clock.now_ns();
+    r.ns = Phases {
+        elastic: t1 - t0,
+        reconstruction: t2 - t1,
+        summation: t3 - t2,
+        update: t4 - t3,
+        collision: t5 - t4,
+    };
+    r
+}
