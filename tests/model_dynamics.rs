@@ -49,7 +49,10 @@ fn run(m: &Model, s: &mut State, ws: &mut Workspace, tool: Option<&Tool>, steps:
 }
 
 fn max_abs(s: &State) -> f32 {
-    s.u.iter().chain(&s.v).flat_map(|a| a.iter()).fold(0f32, |m, x| m.max(x.abs()))
+    s.u.iter()
+        .chain(&s.v)
+        .flat_map(|a| a.iter())
+        .fold(0f32, |m, x| m.max(x.abs()))
 }
 
 #[test]
@@ -79,7 +82,12 @@ fn rotation(axis: [f64; 3], angle: f64) -> [[f64; 3]; 3] {
 fn rigid_motion_gives_no_elastic_force() {
     let grid = VoxelGrid::full([10, 9, 7], H);
     let k = 2.0;
-    let m = model_of(&grid, vec![], material(k, 0.0), free_params(Mode::Force, 1e-4));
+    let m = model_of(
+        &grid,
+        vec![],
+        material(k, 0.0),
+        free_params(Mode::Force, 1e-4),
+    );
     let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
     let n = 1.0 / 3f64.sqrt();
     let q = rotation([n, -n, n], 0.7);
@@ -96,10 +104,17 @@ fn rigid_motion_gives_no_elastic_force() {
         phases::elastic(&m, &mut s, &mut ws);
     }
     phases::summation(&m, &mut ws);
-    let fmax = ws.force().iter().flat_map(|a| a.iter()).fold(0f32, |a, f| a.max(f.abs()));
+    let fmax = ws
+        .force()
+        .iter()
+        .flat_map(|a| a.iter())
+        .fold(0f32, |a, f| a.max(f.abs()));
     // A tenth of a voxel of stretch in one voxel element would give k·h/10.
     let scale = k * H * 0.1;
-    assert!((fmax as f64) < 1e-3 * scale, "largest force {fmax} N vs {scale} N");
+    assert!(
+        (fmax as f64) < 1e-3 * scale,
+        "largest force {fmax} N vs {scale} N"
+    );
 }
 
 /// Smooth initial deformation and velocity for the free-body tests.
@@ -129,16 +144,18 @@ fn momentum_is_conserved_without_gravity_anchors_or_tool() {
     kick(&m, &mut s);
     let (p0, l0) = (s.momentum(&m), s.angular_momentum(&m));
     // Scales to compare against: Σ m|v| and Σ m |x||v|.
-    let pm: f64 = (0..m.vertex_count()).map(|i| m.vertex_mass(i) as f64 * 0.03).sum();
+    let pm: f64 = (0..m.vertex_count())
+        .map(|i| m.vertex_mass(i) as f64 * 0.03)
+        .sum();
     let lm = pm * 0.012;
     // Forces of an element sum to zero with zero moment, so what changes
-    // is single-precision round-off: about 1.2e-7 per velocity update,
-    // a random walk over ~1,200 vertices × 2,000 steps ≈ 2e-4 of Σ m|v|.
+    // is single-precision round-off (measured: 3e-8 of Σ m|v| for P over
+    // this run, 2.5e-4 of Σ m|x||v| for L).
     for _ in 0..20 {
         run(&m, &mut s, &mut ws, None, 100);
         let (p, l) = (s.momentum(&m), s.angular_momentum(&m));
         for c in 0..3 {
-            assert!((p[c] - p0[c]).abs() < 2e-4 * pm, "P {p:?} vs {p0:?}");
+            assert!((p[c] - p0[c]).abs() < 1e-6 * pm, "P {p:?} vs {p0:?}");
             assert!((l[c] - l0[c]).abs() < 1e-3 * lm, "L {l:?} vs {l0:?}");
         }
     }
@@ -149,7 +166,12 @@ fn momentum_is_conserved_without_gravity_anchors_or_tool() {
 #[test]
 fn with_damping_the_energy_decays() {
     let grid = VoxelGrid::full([10, 8, 8], H);
-    let m = model_of(&grid, vec![], material(1.0, 5.0), free_params(Mode::Bounded { alpha: 0.5 }, 1e-3));
+    let m = model_of(
+        &grid,
+        vec![],
+        material(1.0, 5.0),
+        free_params(Mode::Bounded { alpha: 0.5 }, 1e-3),
+    );
     let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
     kick(&m, &mut s);
     for c in 0..3 {
@@ -210,8 +232,17 @@ fn orientation(m: &Model, s: &State) -> f64 {
 #[test]
 fn a_squashed_or_inverted_element_recovers_its_shape() {
     let grid = VoxelGrid::full([1, 1, 1], H);
-    for (what, squash) in [("flat", -1.0f32), ("inverted", -2.0), ("inverted and skewed", -1.6)] {
-        let m = model_of(&grid, vec![], material(1.0, 20.0), free_params(Mode::Bounded { alpha: 0.5 }, 1e-3));
+    for (what, squash) in [
+        ("flat", -1.0f32),
+        ("inverted", -2.0),
+        ("inverted and skewed", -1.6),
+    ] {
+        let m = model_of(
+            &grid,
+            vec![],
+            material(1.0, 20.0),
+            free_params(Mode::Bounded { alpha: 0.5 }, 1e-3),
+        );
         let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
         for i in 0..m.vertex_count() {
             if m.rest_position(i)[2] > 0.0 {
@@ -220,11 +251,17 @@ fn a_squashed_or_inverted_element_recovers_its_shape() {
             }
         }
         let start = orientation(&m, &s);
-        assert!(start <= 1e-9, "{what}: the start is flat or inverted ({start})");
+        assert!(
+            start <= 1e-9,
+            "{what}: the start is flat or inverted ({start})"
+        );
         run(&m, &mut s, &mut ws, None, 3000);
         let e = shape_error(&m, &s);
         let o = orientation(&m, &s);
-        assert!(e < 0.01 && (o - 1.0).abs() < 0.03, "{what}: shape error {e}, orientation {o}");
+        assert!(
+            e < 0.01 && (o - 1.0).abs() < 0.03,
+            "{what}: shape error {e}, orientation {o}"
+        );
     }
 }
 
@@ -243,7 +280,10 @@ fn a_block_hanging_from_its_anchors_comes_to_rest() {
     let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
     run(&m, &mut s, &mut ws, None, 4000);
     let sag = s.u[2].iter().fold(0f32, |a, &u| a.min(u));
-    let vmax = s.v.iter().flat_map(|a| a.iter()).fold(0f32, |a, v| a.max(v.abs()));
+    let vmax =
+        s.v.iter()
+            .flat_map(|a| a.iter())
+            .fold(0f32, |a, v| a.max(v.abs()));
     assert!(sag < -1e-6, "it sags under gravity: {sag}");
     assert!(vmax < 1e-5, "and comes to rest: |v| up to {vmax} m/s");
     // Held vertices did not move.
@@ -276,7 +316,10 @@ fn the_tool_feels_minus_the_collision_forces() {
         phases::update(&m, &mut s, &ws);
         let before = s.v.clone();
         let (fb, tested) = phases::collision(&m, &mut s, &tool);
-        assert!(tested < m.vertex_count(), "the broad phase looked at every vertex");
+        assert!(
+            tested < m.vertex_count(),
+            "the broad phase looked at every vertex"
+        );
         let mut sum = [0f64; 3];
         for i in 0..m.vertex_count() {
             for c in 0..3 {

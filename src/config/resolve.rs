@@ -10,8 +10,8 @@ use super::raw::{
     AnchorFile, MaterialFile, MaterialPatch, ModeFile, ModelFile, SceneFile, ShapeOp, ToolFile,
     ToolShapeFile, Units, VolumeFile,
 };
-use crate::model::{Mode, Params, ToolShape};
 use super::{Anchor, Capacity, Material, Scene};
+use crate::model::{Mode, Params, ToolShape};
 use crate::volume::{self, EMPTY, MAX_DIM, MAX_VOXELS, Shape, VoxelGrid};
 
 /// Largest number of materials: the scene's plus one per region.

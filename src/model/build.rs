@@ -94,7 +94,11 @@ impl RestGrid {
 impl Model {
     /// The model of `layout`, with `materials` indexed as the layout's
     /// element materials (a scene's `materials`).
-    pub fn new(layout: &Layout, materials: &[Material], params: Params) -> Result<Self, ModelError> {
+    pub fn new(
+        layout: &Layout,
+        materials: &[Material],
+        params: Params,
+    ) -> Result<Self, ModelError> {
         let ne = layout.element_count();
         if ne == 0 {
             return Err(ModelError::Empty);
@@ -104,8 +108,9 @@ impl Model {
         let dummy = nv as u32;
 
         // Elements grouped by vertex count, in layout order within a group.
-        let mut by_n: Vec<(usize, u32)> =
-            (0..ne as u32).map(|e| (layout.vertices(e).len(), e)).collect();
+        let mut by_n: Vec<(usize, u32)> = (0..ne as u32)
+            .map(|e| (layout.vertices(e).len(), e))
+            .collect();
         by_n.sort_unstable();
         let mut batches = Vec::new();
         let mut lanes: Vec<[u32; LANES]> = Vec::new();
@@ -183,8 +188,10 @@ impl Model {
                     .get(layout.material(e) as usize)
                     .ok_or(ModelError::UnknownMaterial(layout.material(e)))?;
                 let vs = layout.vertices(e);
-                let pts: Vec<[f64; 3]> =
-                    vs.iter().map(|&v| layout.position(v).map(|x| x as f64 * h)).collect();
+                let pts: Vec<[f64; 3]> = vs
+                    .iter()
+                    .map(|&v| layout.position(v).map(|x| x as f64 * h))
+                    .collect();
                 let centre = [0, 1, 2].map(|c| pts.iter().map(|p| p[c]).sum::<f64>() / n as f64);
                 let mut a = [0f64; 6];
                 let mut spread = 0f64;

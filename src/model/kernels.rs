@@ -21,7 +21,8 @@ fn have_avx2_fma() -> bool {
         use std::sync::OnceLock;
         static HAVE: OnceLock<bool> = OnceLock::new();
         *HAVE.get_or_init(|| {
-            std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+            std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
         })
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -75,7 +76,8 @@ fn elastic_body<const FMA: bool>(model: &Model, state: &mut State, ws: &mut Work
             for row in 0..3 {
                 for col in 0..3 {
                     for l in 0..L {
-                        a[row * 3 + col][l] = madd::<FMA>(g[row][l], r[col * L + l], a[row * 3 + col][l]);
+                        a[row * 3 + col][l] =
+                            madd::<FMA>(g[row][l], r[col * L + l], a[row * 3 + col][l]);
                     }
                 }
             }
@@ -95,9 +97,13 @@ fn elastic_body<const FMA: bool>(model: &Model, state: &mut State, ws: &mut Work
         }
         let rot = rotation::<FMA>(&a, q, iters);
 
-        // Forces: s (g − x) = s ((R − I) R0 + ū − u).
+        // Forces: s (g − x) = s ((R − I) R0 + ū − u). In exact arithmetic
+        // they sum to zero; rounding ū does not, by an amount that grows
+        // with |u| — so the mean is taken out again, leaving round-off of
+        // the (small) differences only.
         let inv_n = 1.0 / n as f32;
         let mean = sum.map(|s| s.map(|x| x * inv_n));
+        let mut net = [[0f32; L]; 3];
         for i in 0..n {
             let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
             let r = &r0[i * 3 * L..(i + 1) * 3 * L];
@@ -108,7 +114,17 @@ fn elastic_body<const FMA: bool>(model: &Model, state: &mut State, ws: &mut Work
                     d = madd::<FMA>(rot[row * 3][l], r[l], d);
                     d = madd::<FMA>(rot[row * 3 + 1][l], r[L + l], d);
                     d = madd::<FMA>(rot[row * 3 + 2][l], r[2 * L + l], d);
-                    o[row * L + l] = scale[l] * d;
+                    o[row * L + l] = d;
+                    net[row][l] += d;
+                }
+            }
+        }
+        let net = net.map(|s| s.map(|x| x * inv_n));
+        for i in 0..n {
+            let o = &mut out[i * 3 * L..(i + 1) * 3 * L];
+            for row in 0..3 {
+                for l in 0..L {
+                    o[row * L + l] = scale[l] * (o[row * L + l] - net[row][l]);
                 }
             }
         }
@@ -154,7 +170,11 @@ fn rotation<const FMA: bool>(a: &[Lanes; 9], q: &mut [f32], iters: u32) -> [Lane
                 wx += p[1] * s[2] - p[2] * s[1];
                 wy += p[2] * s[0] - p[0] * s[2];
                 wz += p[0] * s[1] - p[1] * s[0];
-                dot = madd::<FMA>(p[0], s[0], madd::<FMA>(p[1], s[1], madd::<FMA>(p[2], s[2], dot)));
+                dot = madd::<FMA>(
+                    p[0],
+                    s[0],
+                    madd::<FMA>(p[1], s[1], madd::<FMA>(p[2], s[2], dot)),
+                );
             }
             let f = 0.5 / (dot.abs() + 1e-30);
             let (hx, hy, hz) = (wx * f, wy * f, wz * f);
@@ -239,7 +259,11 @@ fn update_body<const FMA: bool>(model: &Model, state: &mut State, ws: &Workspace
     let (im, free, damp) = (&model.inv_mass[..n], &model.free[..n], &model.damp[..n]);
     let mut max2 = 0f32;
     for c in 0..3 {
-        let (u, v, f) = (&mut state.u[c][..n], &mut state.v[c][..n], &ws.force[c][..n]);
+        let (u, v, f) = (
+            &mut state.u[c][..n],
+            &mut state.v[c][..n],
+            &ws.force[c][..n],
+        );
         for i in 0..n {
             let acc = madd::<FMA>(f[i], im[i], g[c] * free[i]);
             let vel = madd::<FMA>(dt, acc, v[i]) * damp[i];
@@ -276,7 +300,10 @@ pub fn collision(model: &Model, state: &mut State, tool: &Tool) -> (Feedback, us
     for z in c0[2]..=c1[2] {
         for y in c0[1]..=c1[1] {
             let row = (g.dims[0] * (y + g.dims[1] * z)) as usize;
-            let (s, e) = (g.start[row + c0[0] as usize] as usize, g.start[row + c1[0] as usize + 1] as usize);
+            let (s, e) = (
+                g.start[row + c0[0] as usize] as usize,
+                g.start[row + c1[0] as usize + 1] as usize,
+            );
             for &v in &g.vertices[s..e] {
                 let v = v as usize;
                 tested += 1;
@@ -292,7 +319,11 @@ pub fn collision(model: &Model, state: &mut State, tool: &Tool) -> (Feedback, us
                 }
                 let len = d2.sqrt();
                 // A vertex on the core itself is pushed up (+z).
-                let n = if len > 0.0 { d.map(|x| x / len) } else { [0.0, 0.0, 1.0] };
+                let n = if len > 0.0 {
+                    d.map(|x| x / len)
+                } else {
+                    [0.0, 0.0, 1.0]
+                };
                 let depth = r - len;
                 let m = model.mass[v] as f64;
                 let mut f = [0f64; 3];

@@ -172,7 +172,11 @@ impl Model {
             .filter(|&i| self.free[i] != 0.0)
             .map(|i| ksum[i] * self.inv_mass[i] as f64)
             .fold(0.0, f64::max);
-        if w2 > 0.0 { 2.0 / w2.sqrt() } else { f64::INFINITY }
+        if w2 > 0.0 {
+            2.0 / w2.sqrt()
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// Changes the step parameters: recomputes each element's force scale
@@ -267,7 +271,11 @@ impl Workspace {
         let slots: usize = model.batches.iter().map(|b| b.n as usize).sum();
         Self {
             out: vec![0.0; slots * 3 * LANES],
-            force: [vec![0.0; model.nv], vec![0.0; model.nv], vec![0.0; model.nv]],
+            force: [
+                vec![0.0; model.nv],
+                vec![0.0; model.nv],
+                vec![0.0; model.nv],
+            ],
         }
     }
 }

@@ -62,7 +62,11 @@ impl Tool {
     pub fn segment(&self) -> ([f32; 3], [f32; 3]) {
         let [w, x, y, z] = self.orientation;
         // Local z axis rotated into the grid frame.
-        let axis = [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)];
+        let axis = [
+            2.0 * (x * z + w * y),
+            2.0 * (y * z - w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ];
         let h = self.shape.half_length();
         let p = self.position;
         (
