@@ -1,5 +1,6 @@
 //! Subcommands of the `grm` binary.
 
+mod bench;
 mod inspect;
 
 use std::process::ExitCode;
@@ -19,6 +20,9 @@ struct Cli {
 enum Command {
     /// Build a scene's element layout and report it, with every invariant.
     Inspect(inspect::Args),
+    /// Step the GRM and the full voxel model of a scene and report ns per
+    /// element-step by phase.
+    Bench(bench::Args),
 }
 
 /// Exit status when an invariant fails.
@@ -30,6 +34,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match result {
         Ok(code) => code,

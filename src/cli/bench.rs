@@ -1,0 +1,178 @@
+//! `grm bench [SCENE] [--json] [--steps N]`: the GRM and the full voxel
+//! model of the same volume stepped in one run, interleaved, with the tool
+//! pressing into the top surface.
+
+use std::process::ExitCode;
+
+use grm::config::Scene;
+use grm::layout::{self, BuildOptions};
+use grm::model::{self, Model, Phases, State, Tool, WallClock, Workspace};
+use serde::Serialize;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A scene file, `cube:N`, `sphere:D`, or nothing for the embedded
+    /// default.
+    scene: Option<String>,
+    /// Print one JSON object (keys documented in docs/performance.md).
+    #[arg(long)]
+    json: bool,
+    /// Measured steps of each model (after 100 unmeasured ones).
+    #[arg(long, default_value_t = 1000)]
+    steps: u32,
+}
+
+/// Figures of one model, per element and step.
+#[derive(Debug, Serialize)]
+struct PhasesNs {
+    elastic: f64,
+    reconstruction: f64,
+    summation: f64,
+    update: f64,
+    collision: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct ModelFigures {
+    elements: usize,
+    vertices: usize,
+    ns_per_element_step: f64,
+    phases_ns_per_element: PhasesNs,
+    steps_per_s: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    grm: ModelFigures,
+    voxel: ModelFigures,
+    step_time_ratio: f64,
+}
+
+const WARMUP: u32 = 100;
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let scene = super::inspect::load(args.scene.as_deref())?;
+    let steps = args.steps.max(1);
+    let opts = BuildOptions::from_scene(&scene);
+    let grm_layout = layout::build(&scene.grid, &opts);
+    let voxel_layout = layout::build_voxel_model(&scene.grid, &opts);
+    let mut runs = [
+        Run::new(Model::new(&grm_layout, &scene.materials, scene.params)?),
+        Run::new(Model::new(&voxel_layout, &scene.materials, scene.params)?),
+    ];
+    drop((grm_layout, voxel_layout));
+    let tool = pressing_tool(&scene);
+    if !args.json {
+        eprintln!(
+            "bench: {} — {} GRM and {} voxel elements, {steps} steps each after {WARMUP} warm-up",
+            scene.name,
+            runs[0].model.element_count(),
+            runs[1].model.element_count()
+        );
+    }
+    for s in 0..WARMUP + steps {
+        for r in &mut runs {
+            r.step(&tool, s >= WARMUP);
+        }
+    }
+    let [g, v] = runs.map(|r| r.figures(steps));
+    let report = Report {
+        step_time_ratio: (g.ns_per_element_step * g.elements as f64)
+            / (v.ns_per_element_step * v.elements as f64),
+        grm: g,
+        voxel: v,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_text(&report);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The scene's tool, centred over the grid, pressed into the highest
+/// tissue under its centre by half its radius.
+pub fn pressing_tool(scene: &Scene) -> Tool {
+    let [nx, ny, nz] = scene.grid.dims();
+    let (cx, cy) = (nx / 2, ny / 2);
+    let top = (0..nz as i64)
+        .rev()
+        .find(|&z| scene.grid.occupied([cx as i64, cy as i64, z]))
+        .map_or(nz as f64, |z| z as f64 + 1.0);
+    let h = scene.grid.voxel_size();
+    let r = scene.tool.radius() as f64;
+    Tool::at(
+        scene.tool,
+        [cx as f64 * h, cy as f64 * h, top * h + r * 0.5].map(|x| x as f32),
+    )
+}
+
+struct Run {
+    model: Model,
+    state: State,
+    ws: Workspace,
+    clock: WallClock,
+    ns: Phases,
+}
+
+impl Run {
+    fn new(model: Model) -> Self {
+        Self {
+            state: State::new(&model),
+            ws: Workspace::new(&model),
+            model,
+            clock: WallClock::default(),
+            ns: Phases::default(),
+        }
+    }
+
+    fn step(&mut self, tool: &Tool, measure: bool) {
+        let r = model::step(&self.model, &mut self.state, &mut self.ws, Some(tool), &mut self.clock);
+        if measure {
+            self.ns.add(&r.ns);
+        }
+    }
+
+    fn figures(self, steps: u32) -> ModelFigures {
+        let per = |ns: u64| ns as f64 / (steps as f64 * self.model.element_count() as f64);
+        ModelFigures {
+            elements: self.model.element_count(),
+            vertices: self.model.vertex_count(),
+            ns_per_element_step: per(self.ns.total()),
+            phases_ns_per_element: PhasesNs {
+                elastic: per(self.ns.elastic),
+                reconstruction: per(self.ns.reconstruction),
+                summation: per(self.ns.summation),
+                update: per(self.ns.update),
+                collision: per(self.ns.collision),
+            },
+            steps_per_s: steps as f64 / (self.ns.total() as f64 * 1e-9),
+        }
+    }
+}
+
+fn print_text(r: &Report) {
+    println!("                    GRM        voxel");
+    println!("elements     {:>10} {:>12}", r.grm.elements, r.voxel.elements);
+    println!("vertices     {:>10} {:>12}", r.grm.vertices, r.voxel.vertices);
+    println!("ns per element-step by phase");
+    let rows = [
+        ("(a) elastic", r.grm.phases_ns_per_element.elastic, r.voxel.phases_ns_per_element.elastic),
+        ("(b) reconstruction", r.grm.phases_ns_per_element.reconstruction, r.voxel.phases_ns_per_element.reconstruction),
+        ("(c) summation", r.grm.phases_ns_per_element.summation, r.voxel.phases_ns_per_element.summation),
+        ("(d) update", r.grm.phases_ns_per_element.update, r.voxel.phases_ns_per_element.update),
+        ("(e) collision", r.grm.phases_ns_per_element.collision, r.voxel.phases_ns_per_element.collision),
+        ("total", r.grm.ns_per_element_step, r.voxel.ns_per_element_step),
+    ];
+    for (name, g, v) in rows {
+        println!("  {name:<20} {g:>8.2} {v:>12.2}");
+    }
+    println!("steps per s  {:>10.0} {:>12.0}", r.grm.steps_per_s, r.voxel.steps_per_s);
+    let element_ratio = r.grm.elements as f64 / r.voxel.elements as f64;
+    println!(
+        "step time GRM / voxel {:.4}; element ratio {:.4}; ({:.2}× the element ratio)",
+        r.step_time_ratio,
+        element_ratio,
+        r.step_time_ratio / element_ratio
+    );
+}
