@@ -320,12 +320,11 @@ fn the_tool_feels_minus_the_collision_forces() {
             tested < m.vertex_count(),
             "the broad phase looked at every vertex"
         );
-        let mut sum = [0f64; 3];
-        for i in 0..m.vertex_count() {
-            for c in 0..3 {
-                sum[c] += m.vertex_mass(i) as f64 * (s.v[c][i] - before[c][i]) as f64 / dt;
-            }
-        }
+        let sum: [f64; 3] = [0, 1, 2].map(|c| {
+            (0..m.vertex_count())
+                .map(|i| m.vertex_mass(i) as f64 * (s.v[c][i] - before[c][i]) as f64 / dt)
+                .sum()
+        });
         // Velocities are single precision: the two agree to its round-off.
         let norm = sum.iter().map(|x| x * x).sum::<f64>().sqrt();
         for c in 0..3 {

@@ -63,11 +63,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     drop((grm_layout, voxel_layout));
     let tool = pressing_tool(&scene);
     if !args.json {
+        let fill =
+            |m: &Model| 100.0 * m.element_count() as f64 / (m.batch_count() * model::LANES) as f64;
         eprintln!(
-            "bench: {} — {} GRM and {} voxel elements, {steps} steps each after {WARMUP} warm-up",
+            "bench: {} — {} GRM and {} voxel elements ({:.1} % and {:.1} % of SIMD lanes used), \
+             {steps} steps each after {WARMUP} warm-up",
             scene.name,
             runs[0].model.element_count(),
-            runs[1].model.element_count()
+            runs[1].model.element_count(),
+            fill(&runs[0].model),
+            fill(&runs[1].model),
         );
     }
     for s in 0..WARMUP + steps {
@@ -127,7 +132,13 @@ impl Run {
     }
 
     fn step(&mut self, tool: &Tool, measure: bool) {
-        let r = model::step(&self.model, &mut self.state, &mut self.ws, Some(tool), &mut self.clock);
+        let r = model::step(
+            &self.model,
+            &mut self.state,
+            &mut self.ws,
+            Some(tool),
+            &mut self.clock,
+        );
         if measure {
             self.ns.add(&r.ns);
         }
@@ -153,21 +164,54 @@ impl Run {
 
 fn print_text(r: &Report) {
     println!("                    GRM        voxel");
-    println!("elements     {:>10} {:>12}", r.grm.elements, r.voxel.elements);
-    println!("vertices     {:>10} {:>12}", r.grm.vertices, r.voxel.vertices);
+    println!(
+        "elements     {:>10} {:>12}",
+        r.grm.elements, r.voxel.elements
+    );
+    println!(
+        "vertices     {:>10} {:>12}",
+        r.grm.vertices, r.voxel.vertices
+    );
     println!("ns per element-step by phase");
     let rows = [
-        ("(a) elastic", r.grm.phases_ns_per_element.elastic, r.voxel.phases_ns_per_element.elastic),
-        ("(b) reconstruction", r.grm.phases_ns_per_element.reconstruction, r.voxel.phases_ns_per_element.reconstruction),
-        ("(c) summation", r.grm.phases_ns_per_element.summation, r.voxel.phases_ns_per_element.summation),
-        ("(d) update", r.grm.phases_ns_per_element.update, r.voxel.phases_ns_per_element.update),
-        ("(e) collision", r.grm.phases_ns_per_element.collision, r.voxel.phases_ns_per_element.collision),
-        ("total", r.grm.ns_per_element_step, r.voxel.ns_per_element_step),
+        (
+            "(a) elastic",
+            r.grm.phases_ns_per_element.elastic,
+            r.voxel.phases_ns_per_element.elastic,
+        ),
+        (
+            "(b) reconstruction",
+            r.grm.phases_ns_per_element.reconstruction,
+            r.voxel.phases_ns_per_element.reconstruction,
+        ),
+        (
+            "(c) summation",
+            r.grm.phases_ns_per_element.summation,
+            r.voxel.phases_ns_per_element.summation,
+        ),
+        (
+            "(d) update",
+            r.grm.phases_ns_per_element.update,
+            r.voxel.phases_ns_per_element.update,
+        ),
+        (
+            "(e) collision",
+            r.grm.phases_ns_per_element.collision,
+            r.voxel.phases_ns_per_element.collision,
+        ),
+        (
+            "total",
+            r.grm.ns_per_element_step,
+            r.voxel.ns_per_element_step,
+        ),
     ];
     for (name, g, v) in rows {
         println!("  {name:<20} {g:>8.2} {v:>12.2}");
     }
-    println!("steps per s  {:>10.0} {:>12.0}", r.grm.steps_per_s, r.voxel.steps_per_s);
+    println!(
+        "steps per s  {:>10.0} {:>12.0}",
+        r.grm.steps_per_s, r.voxel.steps_per_s
+    );
     let element_ratio = r.grm.elements as f64 / r.voxel.elements as f64;
     println!(
         "step time GRM / voxel {:.4}; element ratio {:.4}; ({:.2}× the element ratio)",

@@ -2,9 +2,13 @@
 //! shapes, element stiffness scaled to size, masses, damping, incidence,
 //! and the broad-phase grid.
 
+// Index loops over several parallel arrays (lanes, components) read
+// clearer than zipped iterators in these numeric loops.
+#![allow(clippy::needless_range_loop)]
+
 use std::fmt;
 
-use super::{Batch, LANES, Model, Params};
+use super::{Batch, LANES, Model, Params, Tile};
 use crate::config::Material;
 use crate::layout::Layout;
 
@@ -43,30 +47,30 @@ pub(crate) struct RestGrid {
 const CELL_VOXELS: u32 = 4;
 
 impl RestGrid {
-    fn new(layout: &Layout) -> Self {
-        let lat = layout.lut().lattice_dims();
-        let dims = lat.map(|d| d.div_ceil(CELL_VOXELS));
+    /// Bins vertices given by lattice position, in model order.
+    fn new(lattice: [u32; 3], positions: &[[u32; 3]], voxel_size: f64) -> Self {
+        let dims = lattice.map(|d| d.div_ceil(CELL_VOXELS));
         let cell_of = |p: [u32; 3]| {
             let c = p.map(|x| x / CELL_VOXELS);
             (c[0] + dims[0] * (c[1] + dims[1] * c[2])) as usize
         };
         let n = dims.iter().map(|&d| d as usize).product::<usize>();
         let mut start = vec![0u32; n + 1];
-        for v in 0..layout.vertex_count() as u32 {
-            start[cell_of(layout.position(v)) + 1] += 1;
+        for &p in positions {
+            start[cell_of(p) + 1] += 1;
         }
         for c in 0..n {
             start[c + 1] += start[c];
         }
         let mut fill = start.clone();
-        let mut vertices = vec![0u32; layout.vertex_count()];
-        for v in 0..layout.vertex_count() as u32 {
-            let c = cell_of(layout.position(v));
-            vertices[fill[c] as usize] = v;
+        let mut vertices = vec![0u32; positions.len()];
+        for (v, &p) in positions.iter().enumerate() {
+            let c = cell_of(p);
+            vertices[fill[c] as usize] = v as u32;
             fill[c] += 1;
         }
         Self {
-            cell: (CELL_VOXELS as f64 * layout.voxel_size()) as f32,
+            cell: (CELL_VOXELS as f64 * voxel_size) as f32,
             dims,
             start,
             vertices,
@@ -91,6 +95,23 @@ impl RestGrid {
     }
 }
 
+/// Edge of a tile, voxels: elements are batched tile by tile (tiles in
+/// Morton order) so that the summation of a tile's vertices finds its
+/// elements' forces still in cache.
+const TILE_VOXELS: u32 = 16;
+
+/// Interleaves the bits of `t` (each below 2^10) into a Morton code.
+fn morton(t: [u32; 3]) -> u32 {
+    let spread = |mut x: u32| {
+        x &= 0x3ff;
+        x = (x | (x << 16)) & 0x030000ff;
+        x = (x | (x << 8)) & 0x0300f00f;
+        x = (x | (x << 4)) & 0x030c30c3;
+        (x | (x << 2)) & 0x09249249
+    };
+    spread(t[0]) | (spread(t[1]) << 1) | (spread(t[2]) << 2)
+}
+
 impl Model {
     /// The model of `layout`, with `materials` indexed as the layout's
     /// element materials (a scene's `materials`).
@@ -107,31 +128,78 @@ impl Model {
         let h = layout.voxel_size();
         let dummy = nv as u32;
 
-        // Elements grouped by vertex count, in layout order within a group.
-        let mut by_n: Vec<(usize, u32)> = (0..ne as u32)
-            .map(|e| (layout.vertices(e).len(), e))
+        // Elements by (tile, vertex count), layout order within.
+        let tile_of = |e: u32| {
+            let l = layout.level(e) as u32;
+            morton(layout.block(e).map(|b| (b << l) / TILE_VOXELS))
+        };
+        let mut order: Vec<(u32, usize, u32)> = (0..ne as u32)
+            .map(|e| (tile_of(e), layout.vertices(e).len(), e))
             .collect();
-        by_n.sort_unstable();
+        order.sort_unstable();
         let mut batches = Vec::new();
         let mut lanes: Vec<[u32; LANES]> = Vec::new();
+        let mut tiles: Vec<Tile> = Vec::new();
         let mut slot0 = 0u32;
         let mut i = 0;
-        while i < by_n.len() {
-            let n = by_n[i].0;
+        while i < order.len() {
+            let (tile, n, _) = order[i];
+            if tiles.last().is_none_or(|t| t.key != tile) {
+                tiles.push(Tile {
+                    key: tile,
+                    batches: (batches.len() as u32, batches.len() as u32),
+                    vertices: (0, 0),
+                });
+            }
             let mut lane = [u32::MAX; LANES];
             let mut l = 0;
-            while l < LANES && i < by_n.len() && by_n[i].0 == n {
-                lane[l] = by_n[i].1;
+            while l < LANES && i < order.len() && order[i].0 == tile && order[i].1 == n {
+                lane[l] = order[i].2;
                 l += 1;
                 i += 1;
             }
             batches.push(Batch { n: n as u32, slot0 });
             lanes.push(lane);
+            tiles.last_mut().unwrap().batches.1 = batches.len() as u32;
             slot0 += n as u32;
         }
         let slots = slot0 as usize;
         let nb = batches.len();
 
+        // Vertices by the tile of the last batch that touches them: the
+        // summation of a tile's vertices runs right after its elements.
+        let mut last = vec![0u32; nv];
+        for (b, lane) in lanes.iter().enumerate() {
+            for &e in lane.iter().filter(|&&e| e != u32::MAX) {
+                for &v in layout.vertices(e) {
+                    last[v as usize] = last[v as usize].max(b as u32);
+                }
+            }
+        }
+        let mut tile_of_batch = vec![0u32; nb];
+        for (t, tile) in tiles.iter().enumerate() {
+            for b in tile.batches.0..tile.batches.1 {
+                tile_of_batch[b as usize] = t as u32;
+            }
+        }
+        let mut vorder: Vec<u32> = (0..nv as u32).collect();
+        vorder.sort_by_key(|&v| (tile_of_batch[last[v as usize] as usize], v));
+        let mut model_of = vec![0u32; nv];
+        for (mv, &v) in vorder.iter().enumerate() {
+            model_of[v as usize] = mv as u32;
+        }
+        let mut start = 0u32;
+        for (t, tile) in tiles.iter_mut().enumerate() {
+            let end = start
+                + vorder[start as usize..]
+                    .iter()
+                    .take_while(|&&v| tile_of_batch[last[v as usize] as usize] == t as u32)
+                    .count() as u32;
+            tile.vertices = (start, end);
+            start = end;
+        }
+
+        let positions: Vec<[u32; 3]> = vorder.iter().map(|&v| layout.position(v)).collect();
         let mut m = Model {
             params,
             voxel_size: h,
@@ -144,8 +212,10 @@ impl Model {
             damp: vec![1.0; nv + 1],
             damping: vec![0.0; nv + 1],
             batches,
+            tiles,
             idx: vec![dummy; slots * LANES],
-            r0: vec![0.0; slots * 3 * LANES],
+            offset: vec![0; slots * 3 * LANES],
+            centre: vec![0.0; nb * 3 * LANES],
             arest: vec![0.0; nb * 6 * LANES],
             stiffness: vec![0.0; nb * LANES],
             element_mass: vec![0.0; nb * LANES],
@@ -153,21 +223,23 @@ impl Model {
             lane_element: vec![u32::MAX; nb * LANES],
             inc_start: Vec::new(),
             inc: Vec::new(),
-            grid: RestGrid::new(layout),
+            layout_vertex: vorder.clone(),
+            grid: RestGrid::new(layout.lut().lattice_dims(), &positions, h),
         };
-        for v in 0..nv {
-            let p = layout.position(v as u32);
+        for (mv, &v) in vorder.iter().enumerate() {
+            let p = layout.position(v);
             for c in 0..3 {
-                m.rest[c][v] = (p[c] as f64 * h) as f32;
+                m.rest[c][mv] = (p[c] as f64 * h) as f32;
             }
-            let mass = layout.vertex_mass(v as u32);
-            m.mass[v] = mass as f32;
-            if !layout.is_fixed(v as u32) && mass > 0.0 {
-                m.inv_mass[v] = (1.0 / mass) as f32;
-                m.free[v] = 1.0;
+            let mass = layout.vertex_mass(v);
+            m.mass[mv] = mass as f32;
+            if !layout.is_fixed(v) && mass > 0.0 {
+                m.inv_mass[mv] = (1.0 / mass) as f32;
+                m.free[mv] = 1.0;
             }
         }
 
+        let hf = h as f32;
         let mut damping_sum = vec![0f64; nv];
         let mut count = vec![0u32; nv + 1];
         for (b, lane) in lanes.iter().enumerate() {
@@ -188,21 +260,31 @@ impl Model {
                     .get(layout.material(e) as usize)
                     .ok_or(ModelError::UnknownMaterial(layout.material(e)))?;
                 let vs = layout.vertices(e);
-                let pts: Vec<[f64; 3]> = vs
+                let lv = layout.level(e) as u32;
+                let origin = layout.block(e).map(|x| x << lv);
+                let offs: Vec<[u16; 3]> = vs
                     .iter()
-                    .map(|&v| layout.position(v).map(|x| x as f64 * h))
+                    .map(|&v| {
+                        let p = layout.position(v);
+                        [0, 1, 2].map(|c| (p[c] - origin[c]) as u16)
+                    })
                     .collect();
-                let centre = [0, 1, 2].map(|c| pts.iter().map(|p| p[c]).sum::<f64>() / n as f64);
+                let centre = [0, 1, 2]
+                    .map(|c| (offs.iter().map(|o| o[c] as f64).sum::<f64>() / n as f64) as f32);
+                for c in 0..3 {
+                    m.centre[(b * 3 + c) * LANES + l] = centre[c];
+                }
                 let mut a = [0f64; 6];
                 let mut spread = 0f64;
-                for (i, (&v, p)) in vs.iter().zip(&pts).enumerate() {
+                for (i, (&v, o)) in vs.iter().zip(&offs).enumerate() {
                     let slot = batch.slot0 as usize + i;
-                    m.idx[slot * LANES + l] = v;
-                    let r = [0, 1, 2].map(|c| (p[c] - centre[c]) as f32);
+                    m.idx[slot * LANES + l] = model_of[v as usize];
+                    // The kernels compute R0 exactly so: (offset − centre)·h
+                    // in single precision, so Arest matches to the bit.
+                    let r = [0, 1, 2].map(|c| rest_offset(o[c], centre[c], hf) as f64);
                     for c in 0..3 {
-                        m.r0[(slot * 3 + c) * LANES + l] = r[c];
+                        m.offset[(slot * 3 + c) * LANES + l] = o[c];
                     }
-                    let r = r.map(|x| x as f64);
                     a[0] += r[0] * r[0];
                     a[1] += r[1] * r[1];
                     a[2] += r[2] * r[2];
@@ -210,7 +292,7 @@ impl Model {
                     a[4] += r[0] * r[2];
                     a[5] += r[1] * r[2];
                     spread += (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) / (h * h);
-                    count[v as usize + 1] += 1;
+                    count[model_of[v as usize] as usize + 1] += 1;
                 }
                 for (d, x) in a.iter().enumerate() {
                     m.arest[(b * 6 + d) * LANES + l] = *x as f32;
@@ -223,14 +305,14 @@ impl Model {
                 let me = layout.element_mass(e);
                 m.element_mass[bl] = me as f32;
                 for &v in vs {
-                    damping_sum[v as usize] += me / n as f64 * mat.damping;
+                    damping_sum[model_of[v as usize] as usize] += me / n as f64 * mat.damping;
                 }
             }
         }
-        for v in 0..nv {
-            let mass = layout.vertex_mass(v as u32);
+        for mv in 0..nv {
+            let mass = m.mass[mv] as f64;
             if mass > 0.0 {
-                m.damping[v] = (damping_sum[v] / mass) as f32;
+                m.damping[mv] = (damping_sum[mv] / mass) as f32;
             }
         }
 
@@ -253,10 +335,16 @@ impl Model {
                 }
             }
         }
-        count.truncate(nv + 1);
         m.inc_start = count;
         m.inc = inc;
         m.set_params(params);
         Ok(m)
     }
+}
+
+/// A rest offset as the kernels compute it: `(offset − centre) · h`, in
+/// single precision.
+#[inline(always)]
+pub(crate) fn rest_offset(offset: u16, centre: f32, h: f32) -> f32 {
+    (offset as f32 - centre) * h
 }

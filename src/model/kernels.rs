@@ -3,6 +3,11 @@
 //! the same code is compiled a second time with AVX2 and FMA and chosen at
 //! run time when the processor has them.
 
+// Index loops over several parallel arrays (lanes, components) read
+// clearer than zipped iterators in these numeric loops.
+#![allow(clippy::needless_range_loop)]
+
+use super::build::rest_offset;
 use super::tool::{Feedback, Tool, closest_on_segment};
 use super::{LANES, Model, State, Workspace};
 
@@ -34,12 +39,22 @@ fn have_avx2_fma() -> bool {
 /// Phase (a): every element's rotation (warm-started) and its forces on
 /// its vertices, into `ws.out`. Returns the number of element lanes done.
 pub fn elastic(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
+    elastic_batches(model, state, ws, 0..model.batches.len())
+}
+
+/// Phase (a) on batches `range` only.
+pub(crate) fn elastic_batches(
+    model: &Model,
+    state: &mut State,
+    ws: &mut Workspace,
+    range: std::ops::Range<usize>,
+) -> usize {
     #[cfg(target_arch = "x86_64")]
     if have_avx2_fma() {
         // SAFETY: the processor has AVX2 and FMA (checked above).
-        return unsafe { elastic_avx2(model, state, ws) };
+        return unsafe { elastic_avx2(model, state, ws, range) };
     }
-    elastic_body::<false>(model, state, ws)
+    elastic_body::<false>(model, state, ws, range)
 }
 
 /// Vertices per element whose gathered displacements are kept for the
@@ -51,26 +66,42 @@ const CACHED: usize = 48;
 /// [`elastic_body`], eight elements per register.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn elastic_avx2(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
+fn elastic_avx2(
+    model: &Model,
+    state: &mut State,
+    ws: &mut Workspace,
+    range: std::ops::Range<usize>,
+) -> usize {
     use std::arch::x86_64::*;
 
     let iters = model.params.rotation_iterations;
-    let (ux, uy, uz) = (state.u[0].as_ptr(), state.u[1].as_ptr(), state.u[2].as_ptr());
+    let (ux, uy, uz) = (
+        state.u[0].as_ptr(),
+        state.u[1].as_ptr(),
+        state.u[2].as_ptr(),
+    );
     let zero = _mm256_setzero_ps();
-    let mut cache = [[zero; 3]; CACHED];
-    for (b, batch) in model.batches.iter().enumerate() {
+    let h = _mm256_set1_ps(model.voxel_size as f32);
+    let mut cache = [[zero; 6]; CACHED];
+    let count = range.len();
+    for b in range {
+        let batch = model.batches[b];
         let n = batch.n as usize;
         let s0 = batch.slot0 as usize;
-        // SAFETY: `Model::new` sizes `idx` and `r0` to `slots · LANES` and
-        // `slots · 3 · LANES`, `out` (in `Workspace::new`) like `r0`, `q`
-        // to `batches · 4 · LANES`, `arest` to `batches · 6 · LANES` and
-        // `scale` to `batches · LANES`; batch `b` owns slots
+        // SAFETY: `Model::new` sizes `idx` and `offset` to `slots · LANES`
+        // and `slots · 3 · LANES`, `out` (in `Workspace::new`) like
+        // `offset`, `q` to `batches · 4 · LANES`, `arest` to
+        // `batches · 6 · LANES`, `centre` to `batches · 3 · LANES` and
+        // `scale` to `batches · LANES`; batch `b` (below the batch count)
+        // owns slots
         // `slot0..slot0 + n`. Every index in `idx` is below the length of
         // the displacement arrays (vertices plus the dummy), and below
         // 2^31 so the signed gather offsets are right.
         unsafe {
             let idx = model.idx.as_ptr().add(s0 * L) as *const __m256i;
-            let r0 = model.r0.as_ptr().add(s0 * 3 * L);
+            let offset = model.offset.as_ptr().add(s0 * 3 * L);
+            let centre = model.centre.as_ptr().add(b * 3 * L);
+            let centre = [0, 1, 2].map(|c| _mm256_loadu_ps(centre.add(c * L)));
             let out = ws.out.as_mut_ptr().add(s0 * 3 * L);
             let q = state.q.as_mut_ptr().add(b * 4 * L);
             let ar = model.arest.as_ptr().add(b * 6 * L);
@@ -83,17 +114,22 @@ fn elastic_avx2(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
                     _mm256_i32gather_ps::<4>(uz, id),
                 ]
             };
-            let rest = |i: usize, c: usize| _mm256_loadu_ps(r0.add((i * 3 + c) * L));
+            // R0 = (offset − centre) · h, as `build::rest_offset`.
+            let rest = |i: usize, c: usize| {
+                let o = _mm_loadu_si128(offset.add((i * 3 + c) * L) as *const __m128i);
+                let o = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(o));
+                _mm256_mul_ps(_mm256_sub_ps(o, centre[c]), h)
+            };
 
             // Σ u and A = Arest + Σ u R0ᵀ.
             let (mut sx, mut sy, mut sz) = (zero, zero, zero);
             let mut a = [zero; 9];
             for i in 0..n {
                 let g = gather(i);
-                if i < CACHED {
-                    cache[i] = g;
-                }
                 let (rx, ry, rz) = (rest(i, 0), rest(i, 1), rest(i, 2));
+                if i < CACHED {
+                    cache[i] = [g[0], g[1], g[2], rx, ry, rz];
+                }
                 sx = _mm256_add_ps(sx, g[0]);
                 sy = _mm256_add_ps(sy, g[1]);
                 sz = _mm256_add_ps(sz, g[2]);
@@ -122,9 +158,21 @@ fn elastic_avx2(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
             let one = _mm256_set1_ps(1.0);
             let two = _mm256_set1_ps(2.0);
             let matrix = |w: __m256, x: __m256, y: __m256, z: __m256| {
-                let (xx, yy, zz) = (_mm256_mul_ps(x, x), _mm256_mul_ps(y, y), _mm256_mul_ps(z, z));
-                let (xy, xz, yz) = (_mm256_mul_ps(x, y), _mm256_mul_ps(x, z), _mm256_mul_ps(y, z));
-                let (wx, wy, wz) = (_mm256_mul_ps(w, x), _mm256_mul_ps(w, y), _mm256_mul_ps(w, z));
+                let (xx, yy, zz) = (
+                    _mm256_mul_ps(x, x),
+                    _mm256_mul_ps(y, y),
+                    _mm256_mul_ps(z, z),
+                );
+                let (xy, xz, yz) = (
+                    _mm256_mul_ps(x, y),
+                    _mm256_mul_ps(x, z),
+                    _mm256_mul_ps(y, z),
+                );
+                let (wx, wy, wz) = (
+                    _mm256_mul_ps(w, x),
+                    _mm256_mul_ps(w, y),
+                    _mm256_mul_ps(w, z),
+                );
                 let m2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_sub_ps(p, q));
                 let p2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_add_ps(p, q));
                 [
@@ -151,18 +199,42 @@ fn elastic_avx2(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
                     wx = _mm256_add_ps(wx, _mm256_fmsub_ps(p1, s2, _mm256_mul_ps(p2, s1)));
                     wy = _mm256_add_ps(wy, _mm256_fmsub_ps(p2, s0, _mm256_mul_ps(p0, s2)));
                     wz = _mm256_add_ps(wz, _mm256_fmsub_ps(p0, s1, _mm256_mul_ps(p1, s0)));
-                    dot = _mm256_fmadd_ps(p0, s0, _mm256_fmadd_ps(p1, s1, _mm256_fmadd_ps(p2, s2, dot)));
+                    dot = _mm256_fmadd_ps(
+                        p0,
+                        s0,
+                        _mm256_fmadd_ps(p1, s1, _mm256_fmadd_ps(p2, s2, dot)),
+                    );
                 }
                 let f = _mm256_div_ps(half, _mm256_add_ps(_mm256_andnot_ps(sign, dot), tiny));
-                let (hx, hy, hz) = (_mm256_mul_ps(wx, f), _mm256_mul_ps(wy, f), _mm256_mul_ps(wz, f));
+                let (hx, hy, hz) = (
+                    _mm256_mul_ps(wx, f),
+                    _mm256_mul_ps(wy, f),
+                    _mm256_mul_ps(wz, f),
+                );
                 let nw = _mm256_sub_ps(
                     qw,
                     _mm256_fmadd_ps(hx, qx, _mm256_fmadd_ps(hy, qy, _mm256_mul_ps(hz, qz))),
                 );
-                let nx = _mm256_fmadd_ps(hx, qw, _mm256_add_ps(qx, _mm256_fmsub_ps(hy, qz, _mm256_mul_ps(hz, qy))));
-                let ny = _mm256_fmadd_ps(hy, qw, _mm256_add_ps(qy, _mm256_fmsub_ps(hz, qx, _mm256_mul_ps(hx, qz))));
-                let nz = _mm256_fmadd_ps(hz, qw, _mm256_add_ps(qz, _mm256_fmsub_ps(hx, qy, _mm256_mul_ps(hy, qx))));
-                let norm2 = _mm256_fmadd_ps(nw, nw, _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz))));
+                let nx = _mm256_fmadd_ps(
+                    hx,
+                    qw,
+                    _mm256_add_ps(qx, _mm256_fmsub_ps(hy, qz, _mm256_mul_ps(hz, qy))),
+                );
+                let ny = _mm256_fmadd_ps(
+                    hy,
+                    qw,
+                    _mm256_add_ps(qy, _mm256_fmsub_ps(hz, qx, _mm256_mul_ps(hx, qz))),
+                );
+                let nz = _mm256_fmadd_ps(
+                    hz,
+                    qw,
+                    _mm256_add_ps(qz, _mm256_fmsub_ps(hx, qy, _mm256_mul_ps(hy, qx))),
+                );
+                let norm2 = _mm256_fmadd_ps(
+                    nw,
+                    nw,
+                    _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz))),
+                );
                 let inv = _mm256_div_ps(one, _mm256_sqrt_ps(norm2));
                 qw = _mm256_mul_ps(nw, inv);
                 qx = _mm256_mul_ps(nx, inv);
@@ -177,12 +249,20 @@ fn elastic_avx2(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
 
             // Forces, with the rounded mean taken out again.
             let inv_n = _mm256_set1_ps(1.0 / n as f32);
-            let mean = [_mm256_mul_ps(sx, inv_n), _mm256_mul_ps(sy, inv_n), _mm256_mul_ps(sz, inv_n)];
+            let mean = [
+                _mm256_mul_ps(sx, inv_n),
+                _mm256_mul_ps(sy, inv_n),
+                _mm256_mul_ps(sz, inv_n),
+            ];
             let mut net = [zero; 3];
             for i in 0..n {
-                let g = if i < CACHED { cache[i] } else { gather(i) };
-                let (rx, ry, rz) = (rest(i, 0), rest(i, 1), rest(i, 2));
-                let rr = [rx, ry, rz];
+                let [gx, gy, gz, rx, ry, rz] = if i < CACHED {
+                    cache[i]
+                } else {
+                    let g = gather(i);
+                    [g[0], g[1], g[2], rest(i, 0), rest(i, 1), rest(i, 2)]
+                };
+                let (g, rr) = ([gx, gy, gz], [rx, ry, rz]);
                 for row in 0..3 {
                     let mut d = _mm256_sub_ps(_mm256_sub_ps(mean[row], g[row]), rr[row]);
                     d = _mm256_fmadd_ps(r[row * 3], rx, d);
@@ -196,23 +276,45 @@ fn elastic_avx2(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
             for i in 0..n {
                 for (row, m) in net.iter().enumerate() {
                     let o = out.add((i * 3 + row) * L);
-                    _mm256_storeu_ps(o, _mm256_mul_ps(scale, _mm256_sub_ps(_mm256_loadu_ps(o), *m)));
+                    _mm256_storeu_ps(
+                        o,
+                        _mm256_mul_ps(scale, _mm256_sub_ps(_mm256_loadu_ps(o), *m)),
+                    );
                 }
             }
         }
     }
-    model.batches.len() * L
+    count * L
 }
 
 #[inline(always)]
-fn elastic_body<const FMA: bool>(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
+fn elastic_body<const FMA: bool>(
+    model: &Model,
+    state: &mut State,
+    ws: &mut Workspace,
+    range: std::ops::Range<usize>,
+) -> usize {
     let iters = model.params.rotation_iterations;
     let [ux, uy, uz] = &state.u;
-    for (b, batch) in model.batches.iter().enumerate() {
+    let h = model.voxel_size as f32;
+    let count = range.len();
+    for b in range {
+        let batch = model.batches[b];
         let n = batch.n as usize;
         let s0 = batch.slot0 as usize;
         let idx = &model.idx[s0 * L..(s0 + n) * L];
-        let r0 = &model.r0[s0 * 3 * L..(s0 + n) * 3 * L];
+        let offset = &model.offset[s0 * 3 * L..(s0 + n) * 3 * L];
+        let centre = &model.centre[b * 3 * L..(b + 1) * 3 * L];
+        let rest = |i: usize| -> [f32; 3 * L] {
+            let mut r = [0f32; 3 * L];
+            for c in 0..3 {
+                for l in 0..L {
+                    let k = c * L + l;
+                    r[k] = rest_offset(offset[i * 3 * L + k], centre[k], h);
+                }
+            }
+            r
+        };
         let out = &mut ws.out[s0 * 3 * L..(s0 + n) * 3 * L];
         let q = &mut state.q[b * 4 * L..(b + 1) * 4 * L];
         let arest = &model.arest[b * 6 * L..(b + 1) * 6 * L];
@@ -223,7 +325,7 @@ fn elastic_body<const FMA: bool>(model: &Model, state: &mut State, ws: &mut Work
         let mut a = [[0f32; L]; 9];
         for i in 0..n {
             let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
-            let r = &r0[i * 3 * L..(i + 1) * 3 * L];
+            let r = &rest(i);
             for c in 0..3 {
                 for l in 0..L {
                     sum[c][l] += g[c][l];
@@ -262,7 +364,7 @@ fn elastic_body<const FMA: bool>(model: &Model, state: &mut State, ws: &mut Work
         let mut net = [[0f32; L]; 3];
         for i in 0..n {
             let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
-            let r = &r0[i * 3 * L..(i + 1) * 3 * L];
+            let r = &rest(i);
             let o = &mut out[i * 3 * L..(i + 1) * 3 * L];
             for row in 0..3 {
                 for l in 0..L {
@@ -285,7 +387,7 @@ fn elastic_body<const FMA: bool>(model: &Model, state: &mut State, ws: &mut Work
             }
         }
     }
-    model.batches.len() * L
+    count * L
 }
 
 #[inline(always)]
@@ -371,9 +473,19 @@ fn quat_to_matrix(q: &[f32]) -> [Lanes; 9] {
 /// Phase (c): each vertex's elastic force, the sum of its elements'.
 /// Returns the number of element-vertex terms summed.
 pub fn summation(model: &Model, ws: &mut Workspace) -> usize {
+    summation_vertices(model, ws, 0..model.nv)
+}
+
+/// Phase (c) for vertices `range` only.
+pub(crate) fn summation_vertices(
+    model: &Model,
+    ws: &mut Workspace,
+    range: std::ops::Range<usize>,
+) -> usize {
     let out = &ws.out;
     let [fx, fy, fz] = &mut ws.force;
-    for v in 0..model.nv {
+    let terms = (model.inc_start[range.end] - model.inc_start[range.start]) as usize;
+    for v in range {
         let (a, b) = (model.inc_start[v] as usize, model.inc_start[v + 1] as usize);
         let (mut x, mut y, mut z) = (0f32, 0f32, 0f32);
         for &o in &model.inc[a..b] {
@@ -392,7 +504,7 @@ pub fn summation(model: &Model, ws: &mut Workspace) -> usize {
         fy[v] = y;
         fz[v] = z;
     }
-    model.inc.len()
+    terms
 }
 
 /// Phase (d): semi-implicit Euler with damping, gravity and anchors:

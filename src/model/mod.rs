@@ -59,6 +59,18 @@ pub(crate) struct Batch {
     pub slot0: u32,
 }
 
+/// A run of batches over one region, and the vertices whose last element
+/// is among them.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Tile {
+    /// Morton code of the tile.
+    pub key: u32,
+    /// Batches `[start, end)`.
+    pub batches: (u32, u32),
+    /// Vertices `[start, end)` (model order).
+    pub vertices: (u32, u32),
+}
+
 /// The static part of the model.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -77,10 +89,16 @@ pub struct Model {
     pub(crate) damp: Vec<f32>,
     pub(crate) damping: Vec<f32>,
     pub(crate) batches: Vec<Batch>,
+    pub(crate) tiles: Vec<Tile>,
     /// Per slot and lane: vertex index.
     pub(crate) idx: Vec<u32>,
-    /// Per slot, component and lane: rest offset from the element centre, m.
-    pub(crate) r0: Vec<f32>,
+    /// Per slot, component and lane: the vertex's lattice offset from its
+    /// element's block origin, voxels. The rest offset from the element's
+    /// centre is `(offset − centre) · voxel size`.
+    pub(crate) offset: Vec<u16>,
+    /// Per batch, component and lane: the element centre's offset from
+    /// its block origin, voxels.
+    pub(crate) centre: Vec<f32>,
     /// Per batch, 6 components (xx yy zz xy xz yz) and lane: `Σ R0 R0ᵀ`.
     pub(crate) arest: Vec<f32>,
     /// Per batch and lane: size-scaled stiffness `k_e`, N/m.
@@ -94,15 +112,18 @@ pub struct Model {
     /// CSR over vertices: offsets into the per-slot force buffer.
     pub(crate) inc_start: Vec<u32>,
     pub(crate) inc: Vec<u32>,
+    /// Per model vertex: the layout vertex it is.
+    pub(crate) layout_vertex: Vec<u32>,
     pub(crate) grid: build::RestGrid,
 }
 
 /// What a step changes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
-    /// Displacement from rest per vertex, m (plus the dummy).
+    /// Displacement from rest per vertex and component, m (plus the
+    /// dummy vertex at the end).
     pub u: [Vec<f32>; 3],
-    /// Velocity per vertex, m/s.
+    /// Velocity per vertex and component, m/s.
     pub v: [Vec<f32>; 3],
     /// Per batch, component (w x y z) and lane: element rotation.
     pub(crate) q: Vec<f32>,
@@ -147,6 +168,11 @@ impl Model {
     /// True when vertex `i` is held by an anchor.
     pub fn is_fixed(&self, i: usize) -> bool {
         self.free[i] == 0.0
+    }
+    /// The layout vertex that model vertex `i` is (model vertices are
+    /// ordered for the summation's locality, not as the layout's).
+    pub fn layout_vertex(&self, i: usize) -> u32 {
+        self.layout_vertex[i]
     }
     /// Number of batches (of [`LANES`] elements).
     pub fn batch_count(&self) -> usize {

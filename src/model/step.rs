@@ -78,12 +78,22 @@ pub fn step(
     clock: &mut impl PhaseClock,
 ) -> StepReport {
     let mut r = StepReport::default();
-    let t0 = clock.now_ns();
-    r.work.elastic = kernels::elastic(model, state, ws) as u64;
-    let t1 = clock.now_ns();
+    // (a) and (c) run tile by tile, so that a tile's vertices are summed
+    // while its elements' forces are in cache; each is timed on its own.
+    for tile in &model.tiles {
+        let t0 = clock.now_ns();
+        let (b0, b1) = tile.batches;
+        r.work.elastic +=
+            kernels::elastic_batches(model, state, ws, b0 as usize..b1 as usize) as u64;
+        let t1 = clock.now_ns();
+        let (v0, v1) = tile.vertices;
+        r.work.summation += kernels::summation_vertices(model, ws, v0 as usize..v1 as usize) as u64;
+        let t2 = clock.now_ns();
+        r.ns.elastic += t1 - t0;
+        r.ns.summation += t2 - t1;
+    }
     // (b) Reconstruction lands with the cutting part; timed from now on.
     let t2 = clock.now_ns();
-    r.work.summation = kernels::summation(model, ws) as u64;
     let t3 = clock.now_ns();
     r.work.update = kernels::update(model, state, ws) as u64;
     let t4 = clock.now_ns();
@@ -93,12 +103,8 @@ pub fn step(
         r.work.collision = tested as u64;
     }
     let t5 = clock.now_ns();
-    r.ns = Phases {
-        elastic: t1 - t0,
-        reconstruction: t2 - t1,
-        summation: t3 - t2,
-        update: t4 - t3,
-        collision: t5 - t4,
-    };
+    r.ns.reconstruction = t3 - t2;
+    r.ns.update = t4 - t3;
+    r.ns.collision = t5 - t4;
     r
 }
