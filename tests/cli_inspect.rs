@@ -56,6 +56,7 @@ fn json_has_exactly_the_documented_keys() {
             "coverage",
             "gradation",
             "mass",
+            "materials",
             "surface_level0"
         ]
     );

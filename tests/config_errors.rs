@@ -176,7 +176,7 @@ fn level_too_deep_for_the_grid() {
 #[test]
 fn negative_level() {
     let e = err(&with("max_level: 3", "max_level: -1"));
-    check(&e, 12, 14, "layout.max_level", "too deep");
+    check(&e, 12, 14, "layout.max_level", "must be in 0..=4, got -1");
 }
 
 #[test]
@@ -228,5 +228,30 @@ fn unreadable_file() {
     assert!(
         e.to_string()
             .starts_with("no/such/scene.ron: cannot read scene")
+    );
+}
+
+#[test]
+fn shapes_far_beyond_any_grid() {
+    // Squared distances of such values overflow; they must not fill the grid.
+    let e = err(&with(
+        "Subtract(Sphere(center: (8, 8, 8), radius: 3))",
+        "Add(Sphere(center: (1e200, 1e200, 1e200), radius: 1e200))",
+    ));
+    check(&e, 7, 13, "volume.shapes[1]", "within ±1e7 voxels");
+}
+
+#[test]
+fn a_tool_radius_beyond_any_grid() {
+    let e = err(&with(
+        "    layout:",
+        "    tool: (shape: Sphere(radius: 1e300)),\n    layout:",
+    ));
+    check(
+        &e,
+        12,
+        26,
+        "tool.shape.radius",
+        "the tool radius must be in (0, ",
     );
 }

@@ -103,3 +103,20 @@ fn capacity_for_topology_change_is_reserved() {
     assert!(l.element_capacity() >= 3 * l.element_count());
     assert!(l.vertex_capacity() * 2 >= 3 * l.vertex_count());
 }
+
+/// Regression: two materials touching only at a corner inside one 2-block
+/// (voxels (2,2,2) and (3,3,3)) were both deep and merged into one
+/// level-1 element that reported the first voxel's material.
+#[test]
+fn materials_meeting_at_a_corner_stay_apart() {
+    let src = r#"Scene(
+        volume: (voxel_size: 0.001, dims: (8, 8, 8), shapes: [Add(Box(min: (0, 0, 0), max: (8, 8, 8)))]),
+        regions: [(shape: Sphere(center: (3.5, 3.5, 3.5), radius: 1.0), material: (density: 3000.0))],
+    )"#;
+    let scene = config::parse(src, Path::new("mixed.ron"), None).unwrap();
+    let opts = BuildOptions::from_scene(&scene);
+    let l = layout::build(&scene.grid, &opts);
+    assert!(layout::validate(&l, &scene.grid, &opts.densities).all());
+    let e = l.element_at([3, 3, 3]).unwrap();
+    assert_eq!(l.material(e), 1);
+}

@@ -173,6 +173,18 @@ fn damaged_files_are_errors_not_panics() {
     four_d[40..42].copy_from_slice(&4i16.to_le_bytes());
     four_d[48..50].copy_from_slice(&3i16.to_le_bytes());
     cases.push(("4D", four_d));
+    let mut complex = good.clone();
+    complex[70..72].copy_from_slice(&32i16.to_le_bytes()); // complex64
+    complex[72..74].copy_from_slice(&64i16.to_le_bytes());
+    cases.push(("complex voxels", complex));
+    let mut bitpix = good.clone();
+    bitpix[72..74].copy_from_slice(&255i16.to_le_bytes());
+    cases.push(("bitpix disagrees with the type", bitpix));
+    let mut tiny = good.clone();
+    for i in 1..4 {
+        tiny[76 + 4 * i..80 + 4 * i].copy_from_slice(&1e-5f32.to_le_bytes());
+    }
+    cases.push(("voxel size out of range", tiny));
     for (what, bytes) in cases {
         write(dir.path(), "bad.nii", &bytes);
         let e = scene(dir.path(), "label_file: \"bad.nii\"").expect_err(what);

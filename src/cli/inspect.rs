@@ -64,7 +64,10 @@ pub fn load(spec: Option<&str>) -> anyhow::Result<Scene> {
                 (1..=grm::volume::MAX_DIM).contains(n)
                     && *n as u64 * *n as u64 * *n as u64 <= grm::volume::MAX_VOXELS
             })
-            .with_context(|| format!("`{spec}`: N must be a whole number in 1..=645"))?;
+            .with_context(|| {
+                let max = (grm::volume::MAX_VOXELS as f64).cbrt().floor();
+                format!("`{spec}`: the size must be a whole number in 1..={max}")
+            })?;
         return Ok(generated(kind, n));
     }
     let path = PathBuf::from(spec);

@@ -100,6 +100,19 @@ fn tokenize(src: &str) -> Vec<Token<'_>> {
                 i += 1;
                 Kind::Comma
             }
+            b'r' | b'b' if raw_string_len(&bytes[i..]).is_some() => {
+                let len = raw_string_len(&bytes[i..]).unwrap_or(1);
+                for &b in &bytes[i..i + len] {
+                    if b == b'\n' {
+                        line += 1;
+                    }
+                }
+                if let Some(nl) = bytes[i..i + len].iter().rposition(|&b| b == b'\n') {
+                    line_start = i + nl + 1;
+                }
+                i += len;
+                Kind::Literal
+            }
             b'"' | b'\'' => {
                 i += 1;
                 while i < bytes.len() && bytes[i] != c {
@@ -143,6 +156,51 @@ fn tokenize(src: &str) -> Vec<Token<'_>> {
         });
     }
     out
+}
+
+/// Length of the raw or byte string (`r#"…"#`, `br"…"`, `b"…"`) at the
+/// start of `s`, if one starts there.
+fn raw_string_len(s: &[u8]) -> Option<usize> {
+    let mut i = 0;
+    if s.first() == Some(&b'b') {
+        i += 1;
+    }
+    let raw = s.get(i) == Some(&b'r');
+    if raw {
+        i += 1;
+    } else if i == 0 {
+        return None;
+    }
+    let hashes = s[i..].iter().take_while(|&&b| b == b'#').count();
+    if !raw && hashes > 0 {
+        return None;
+    }
+    i += hashes;
+    if s.get(i) != Some(&b'"') {
+        return None;
+    }
+    i += 1;
+    if !raw {
+        // b"…": escapes as in a plain string.
+        while i < s.len() && s[i] != b'"' {
+            i += if s[i] == b'\\' { 2 } else { 1 };
+        }
+        return Some((i + 1).min(s.len()));
+    }
+    while i < s.len() {
+        if s[i] == b'"'
+            && s[i + 1..]
+                .iter()
+                .take(hashes)
+                .filter(|&&b| b == b'#')
+                .count()
+                == hashes
+        {
+            return Some(i + 1 + hashes);
+        }
+        i += 1;
+    }
+    Some(s.len())
 }
 
 struct Walker<'a> {
@@ -331,6 +389,16 @@ Scene(
         let missing = [key("volume"), key("shapes"), Seg::Index(7)];
         assert_eq!(locate(SRC, &missing), (7, 9));
         assert_eq!(locate("", &missing), (1, 1));
+    }
+
+    #[test]
+    fn raw_strings_with_quotes_are_one_token() {
+        let src = "Scene(\n  name: r#\"5\" tall\"#,\n  volume: (dims: (16, 0, 16)),\n)";
+        let p = [key("volume"), key("dims"), Seg::Index(1)];
+        assert_eq!(locate(src, &p), (3, 23));
+        assert_eq!(raw_string_len(b"r#\"a\"b\"# rest"), Some(8));
+        assert_eq!(raw_string_len(b"rest"), None);
+        assert_eq!(raw_string_len(b"b\"x\\\"y\" z"), Some(7));
     }
 
     #[test]

@@ -146,7 +146,7 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, SceneError> {
     let mut region_shapes = Vec::with_capacity(f.regions.len());
     for (i, r) in f.regions.iter().enumerate() {
         let p = root.k("regions").i(i);
-        region_shapes.push(shape(ctx, &p.k("shape"), &r.shape)?.scaled(scale));
+        region_shapes.push(scaled_shape(ctx, &p.k("shape"), &r.shape, scale)?);
         materials.push(patch(ctx, &p.k("material"), &base, &r.material)?);
     }
 
@@ -157,7 +157,7 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, SceneError> {
             ShapeOp::Add(s) => (true, s),
             ShapeOp::Subtract(s) => (false, s),
         };
-        shapes.push((add, shape(ctx, &p, s)?.scaled(scale)));
+        shapes.push((add, scaled_shape(ctx, &p, s, scale)?));
     }
     if label.is_none() && shapes.is_empty() {
         return Err(ctx.invalid(
@@ -175,6 +175,12 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, SceneError> {
     let max_level = match f.layout.max_level {
         None => deepest,
         Some(l) if (0..=deepest as i64).contains(&l) => l as u8,
+        Some(l) if l < 0 => {
+            return Err(ctx.invalid(
+                &root.k("layout").k("max_level"),
+                format!("the level must be in 0..={deepest}, got {l}"),
+            ));
+        }
         Some(l) => {
             return Err(ctx.invalid(
                 &root.k("layout").k("max_level"),
@@ -317,7 +323,15 @@ fn grid_shape(
     }
     let size = match (size_given, header.voxel_size) {
         (Some(s), _) => s,
-        (None, Some(s)) => s,
+        (None, Some(s)) => ctx.range(
+            &lf,
+            s,
+            VOXEL_SIZE,
+            &format!(
+                "{}: the voxel size it gives (metres; override it with `voxel_size`)",
+                path.display()
+            ),
+        )?,
         (None, None) => {
             return Err(ctx.invalid(
                 &lf,
@@ -330,6 +344,36 @@ fn grid_shape(
         }
     };
     Ok((header.dims, size, Some((path, v.labels.clone()))))
+}
+
+/// Largest coordinate or length, voxels: far beyond any grid, and far
+/// from where squared distances overflow.
+pub const MAX_COORD_VOXELS: f64 = 1e7;
+
+/// A checked shape in voxel coordinates.
+fn scaled_shape(ctx: &Ctx, p: &P, s: &Shape, scale: f64) -> Result<Shape, SceneError> {
+    let v = shape(ctx, p, s)?.scaled(scale);
+    let (lo, hi) = v.bounds();
+    let within = |x: f64| x.is_finite() && x.abs() <= MAX_COORD_VOXELS;
+    if !lo.iter().chain(&hi).all(|&x| within(x)) {
+        return Err(ctx.invalid(
+            p,
+            format!(
+                "the shape reaches {lo:?}..{hi:?} voxels; coordinates and lengths must stay \
+                 within ±{MAX_COORD_VOXELS:e} voxels"
+            ),
+        ));
+    }
+    if let Shape::Cylinder { a, b, .. } | Shape::Capsule { a, b, .. } = v {
+        let len2: f64 = (0..3).map(|i| (b[i] - a[i]).powi(2)).sum();
+        if len2 < 1e-12 {
+            return Err(ctx.invalid(
+                &p.k("b"),
+                "the end points `a` and `b` must be at least 1e-6 voxels apart",
+            ));
+        }
+    }
+    Ok(v)
 }
 
 fn shape(ctx: &Ctx, p: &P, s: &Shape) -> Result<Shape, SceneError> {
@@ -429,10 +473,14 @@ fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, SceneE
                     ),
                 ));
             }
-            Anchor::Box {
-                min: min.map(|x| x * scale),
-                max: max.map(|x| x * scale),
+            let (min, max) = (min.map(|x| x * scale), max.map(|x| x * scale));
+            if !min.iter().chain(&max).all(|x| x.abs() <= MAX_COORD_VOXELS) {
+                return Err(ctx.invalid(
+                    p,
+                    format!("anchor coordinates must stay within ±{MAX_COORD_VOXELS:e} voxels"),
+                ));
             }
+            Anchor::Box { min, max }
         }
         AnchorFile::HalfSpace { point, normal } => {
             let point = ctx.point(&p.k("point"), point)?;
@@ -441,8 +489,15 @@ fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, SceneE
             if !(len > 0.0 && len.is_finite()) {
                 return Err(ctx.invalid(&p.k("normal"), "the normal must be a non-zero vector"));
             }
+            let point = point.map(|x| x * scale);
+            if !point.iter().all(|x| x.abs() <= MAX_COORD_VOXELS) {
+                return Err(ctx.invalid(
+                    &p.k("point"),
+                    format!("anchor coordinates must stay within ±{MAX_COORD_VOXELS:e} voxels"),
+                ));
+            }
             Anchor::HalfSpace {
-                point: point.map(|x| x * scale),
+                point,
                 normal: normal.map(|x| x / len),
             }
         }
@@ -493,23 +548,27 @@ fn tool_shape(
 ) -> Result<ToolShape, SceneError> {
     // Lengths in voxels (the scene's units times `scale`), then metres.
     let metres = |v: f64| (v * scale * voxel_size) as f32;
+    let length = |path: &P, v: f64, what: &str, open: bool| {
+        let vox = (0.0, open, MAX_COORD_VOXELS / scale);
+        ctx.range(path, v, vox, what)
+    };
     Ok(match t.shape {
         None => ToolShape::Sphere {
             radius: (TOOL_RADIUS_VOXELS * voxel_size) as f32,
         },
         Some(ToolShapeFile::Sphere { radius }) => ToolShape::Sphere {
-            radius: metres(ctx.positive(&p.k("radius"), radius, "the tool radius")?),
+            radius: metres(length(&p.k("radius"), radius, "the tool radius", true)?),
         },
         Some(ToolShapeFile::Capsule {
             radius,
             half_length,
         }) => ToolShape::Capsule {
-            radius: metres(ctx.positive(&p.k("radius"), radius, "the tool radius")?),
-            half_length: metres(ctx.range(
+            radius: metres(length(&p.k("radius"), radius, "the tool radius", true)?),
+            half_length: metres(length(
                 &p.k("half_length"),
                 half_length,
-                (0.0, false, 1e6),
                 "the half length",
+                false,
             )?),
         },
     })

@@ -8,8 +8,9 @@
 //! is the largest field such that
 //!
 //! 1. λ = 0 on every voxel that is not *deep* (deep: tissue whose six face
-//!    neighbours are tissue of the same material) — empty space, the
-//!    surface and material interfaces are level 0;
+//!    neighbours are tissue of its material, and none of whose 26
+//!    neighbours is tissue of another) — empty space, the surface and
+//!    material interfaces are level 0;
 //! 2. λ(v) = m >= 1 only if v's level-(m-1) block is whole at level m:
 //!    every voxel in it has λ = m ("alignment");
 //! 3. |λ(u) − λ(v)| <= 1 for face neighbours ("gradation").
@@ -83,7 +84,34 @@ fn deep_voxels(grid: &VoxelGrid, top: u8) -> Vec<u8> {
             }
         }
     }
+    // With several materials, a voxel that touches another material only
+    // along an edge or at a corner is not deep either: else two octants of
+    // one element, meeting at that edge or corner, could differ.
+    let first = c.iter().copied().find(|&m| m != EMPTY);
+    if c.iter().any(|&m| m != EMPTY && Some(m) != first) {
+        let shallow: Vec<usize> = (0..c.len())
+            .filter(|&v| lam[v] != 0 && touches_other_material(c, v, [nx, ny, nz]))
+            .collect();
+        for v in shallow {
+            lam[v] = 0;
+        }
+    }
     lam
+}
+
+/// True when one of the 26 neighbours of interior voxel `v` is tissue of
+/// another material.
+fn touches_other_material(c: &[u8], v: usize, [nx, ny, _]: [usize; 3]) -> bool {
+    let m = c[v];
+    (-1isize..=1).any(|dz| {
+        (-1isize..=1).any(|dy| {
+            (-1isize..=1).any(|dx| {
+                let u = v as isize + dx + nx as isize * (dy + ny as isize * dz);
+                let n = c[u as usize];
+                n != EMPTY && n != m
+            })
+        })
+    })
 }
 
 /// Enforces |λ(u) − λ(v)| <= 1 between face neighbours by lowering; true

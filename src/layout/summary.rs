@@ -16,7 +16,8 @@ pub struct VerticesPerElement {
 /// `docs/layout.md` and are exactly these.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
-    /// Tissue voxels.
+    /// Tissue voxels held by the elements (the tissue voxels whenever
+    /// `coverage` holds).
     pub voxels: u64,
     /// Elements.
     pub elements: usize,

@@ -24,22 +24,30 @@ pub struct Invariants {
     /// The vertex masses sum to density × tissue volume (relative error
     /// at most 1e-9).
     pub mass: bool,
+    /// Every tissue voxel's material is its element's.
+    pub materials: bool,
 }
 
 impl Invariants {
     /// True when every invariant holds.
     pub fn all(&self) -> bool {
-        self.coverage && self.gradation && self.surface_level0 && self.conformity && self.mass
+        self.coverage
+            && self.gradation
+            && self.surface_level0
+            && self.conformity
+            && self.mass
+            && self.materials
     }
 
     /// `(name, holds)` for each invariant, in the documented order.
-    pub fn named(&self) -> [(&'static str, bool); 5] {
+    pub fn named(&self) -> [(&'static str, bool); 6] {
         [
             ("coverage", self.coverage),
             ("gradation", self.gradation),
             ("surface_level0", self.surface_level0),
             ("conformity", self.conformity),
             ("mass", self.mass),
+            ("materials", self.materials),
         ]
     }
 }
@@ -55,7 +63,23 @@ pub fn validate(layout: &Layout, grid: &VoxelGrid, densities: &[f64]) -> Invaria
         surface_level0,
         conformity: conformity(layout),
         mass: mass(layout, grid, densities),
+        materials: materials(layout, grid),
     }
+}
+
+fn materials(layout: &Layout, grid: &VoxelGrid) -> bool {
+    let [nx, ny, nz] = grid.dims();
+    (0..nz).all(|k| {
+        (0..ny).all(|j| {
+            (0..nx).all(|i| {
+                let m = grid.material_at([i as i64, j as i64, k as i64]);
+                match (m, layout.element_at([i, j, k])) {
+                    (Some(m), Some(e)) => layout.material(e) == m,
+                    _ => true, // coverage's business
+                }
+            })
+        })
+    })
 }
 
 const NO_OWNER: u8 = u8::MAX;
@@ -144,6 +168,10 @@ fn conformity(layout: &Layout) -> bool {
             }
         });
         ok &= list.len() >= 8;
+        // Every own corner is a vertex (and so, by the walk above, listed).
+        ok &= own_corners(layout, e)
+            .iter()
+            .all(|&p| layout.lut.vertex_at(p).is_some());
         ok &= list
             .iter()
             .all(|&v| on_boundary(layout, e, layout.position(v)));
@@ -152,6 +180,25 @@ fn conformity(layout: &Layout) -> bool {
         }
     }
     true
+}
+
+/// The own corners of `e` (see `corners.rs`), as lattice points.
+fn own_corners(layout: &Layout, e: ElementId) -> Vec<[u32; 3]> {
+    let (l, b) = (layout.level(e) as u32, layout.block(e));
+    if l == 0 {
+        return (0..8u32)
+            .map(|d| [b[0] + (d & 1), b[1] + ((d >> 1) & 1), b[2] + (d >> 2)])
+            .collect();
+    }
+    let h = 1u32 << (l - 1);
+    let bits = super::corners::corner_bits(layout.mask(e));
+    (0..27)
+        .filter(|i| bits & (1 << i) != 0)
+        .map(|i| {
+            let q = super::corners::point_of_bit(i);
+            [0, 1, 2].map(|a| (b[a] << l) + q[a] * h)
+        })
+        .collect()
 }
 
 /// True when lattice point `p` lies on the closed boundary of `e`: some
@@ -306,6 +353,35 @@ mod tests {
         l.vert_list[start] = far;
         let inv = validate(&l, &g, &o.densities);
         assert!(!inv.conformity && inv.coverage, "{inv:?}");
+    }
+
+    #[test]
+    fn conformity_catches_a_missing_own_corner() {
+        let (g, o) = cube(16);
+        let mut l = build(&g, &o);
+        // Drop the vertex at a corner of the cube from the vertex grid.
+        l.lut.set_vertex([0, 0, 0], NONE);
+        let inv = validate(&l, &g, &o.densities);
+        assert!(!inv.conformity, "{inv:?}");
+    }
+
+    #[test]
+    fn materials_catches_a_mixed_element() {
+        // Two materials meeting only at a corner inside a 2-block: the
+        // build keeps them apart; a layout that merged them is caught.
+        let mut g = VoxelGrid::full([8, 8, 8], 1e-3);
+        g.set([3, 3, 3], 2);
+        let o = BuildOptions {
+            densities: vec![1000.0, 1000.0],
+            ..BuildOptions::plain(3)
+        };
+        let l = build(&g, &o);
+        assert!(validate(&l, &g, &o.densities).all());
+        let e = l.element_at([3, 3, 3]).unwrap();
+        let mut broken = l.clone();
+        broken.material[e as usize] ^= 1;
+        let inv = validate(&broken, &g, &o.densities);
+        assert!(!inv.materials && inv.coverage, "{inv:?}");
     }
 
     #[test]

@@ -13,9 +13,11 @@ pub use shapes::Shape;
 
 /// Largest grid edge, in voxels.
 pub const MAX_DIM: u32 = 1024;
-/// Largest number of voxels in a grid (2^28): about 5 GB of layout at the
-/// worst, a fifth of this machine's memory.
-pub const MAX_VOXELS: u64 = 1 << 28;
+/// Largest number of voxels in a grid (2^26, e.g. 406³). The gradational
+/// layout holds about 15 bytes per voxel; the full voxel model about 134
+/// plus 37 while it is built: about 11.5 GB at this limit, within a
+/// 24 GB machine.
+pub const MAX_VOXELS: u64 = 1 << 26;
 
 /// Material index of an empty voxel in [`VoxelGrid::cells`].
 pub const EMPTY: u8 = 0;

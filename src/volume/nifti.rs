@@ -6,7 +6,9 @@ use std::fmt;
 use std::path::Path;
 
 use nifti::volume::RandomAccessNiftiVolume;
-use nifti::{InMemNiftiObject, NiftiHeader, NiftiObject, NiftiVolume, ReaderOptions, Unit};
+use nifti::{
+    InMemNiftiObject, NiftiHeader, NiftiObject, NiftiType, NiftiVolume, ReaderOptions, Unit,
+};
 
 use super::{MAX_DIM, MAX_VOXELS, VoxelGrid};
 
@@ -61,8 +63,28 @@ fn check_header(h: &NiftiHeader) -> Result<LabelHeader, LabelVolumeError> {
             "the volume is {dims:?} voxels; at most {MAX_DIM} per axis and {MAX_VOXELS} in all"
         )));
     }
-    h.data_type()
-        .map_err(|e| LabelVolumeError::Unreadable(format!("unsupported voxel type: {e}")))?;
+    // Scalar integer and float voxels only, with the bit count that type
+    // has: the reader sizes its buffer from `bitpix`.
+    let ty = h
+        .data_type()
+        .map_err(|e| LabelVolumeError::Unreadable(format!("unknown voxel type: {e}")))?;
+    let bits = match ty {
+        NiftiType::Uint8 | NiftiType::Int8 => 8,
+        NiftiType::Uint16 | NiftiType::Int16 => 16,
+        NiftiType::Uint32 | NiftiType::Int32 | NiftiType::Float32 => 32,
+        NiftiType::Uint64 | NiftiType::Int64 | NiftiType::Float64 => 64,
+        other => {
+            return Err(LabelVolumeError::Unreadable(format!(
+                "voxel type {other:?} is not a label type; use an integer or float type"
+            )));
+        }
+    };
+    if h.bitpix != bits {
+        return Err(LabelVolumeError::Unreadable(format!(
+            "bitpix is {} but voxel type {ty:?} has {bits} bits",
+            h.bitpix
+        )));
+    }
     let pixdim = [h.pixdim[1] as f64, h.pixdim[2] as f64, h.pixdim[3] as f64];
     let scale = match h.xyzt_to_space() {
         Ok(Unit::Meter) => Some(1.0),

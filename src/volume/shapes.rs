@@ -90,8 +90,7 @@ impl Shape {
             // Voxel i has its centre at i + 0.5.
             let first = (lo[a] - 0.5).ceil().max(0.0);
             let last = (hi[a] - 0.5).floor().min(dims[a] as f64 - 1.0);
-            // NaN bounds compare false: no voxel.
-            if first.partial_cmp(&last).is_none_or(|o| o.is_gt()) {
+            if lo[a].is_nan() || hi[a].is_nan() || first > last {
                 return None;
             }
             l[a] = first as u32;
