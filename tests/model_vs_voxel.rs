@@ -91,9 +91,15 @@ fn grm_and_voxel_surfaces_agree_under_the_same_tool() {
         if !on_surface(p) {
             continue;
         }
-        let g = *gi.get(&p).expect("every surface lattice point is a GRM vertex");
+        let g = *gi
+            .get(&p)
+            .expect("every surface lattice point is a GRM vertex");
         let (a, b) = (gs.position(&gm, g), vs.position(&vm, v));
-        let d = (0..3).map(|c| ((a[c] - b[c]) as f64).powi(2)).sum::<f64>().sqrt() / H;
+        let d = (0..3)
+            .map(|c| ((a[c] - b[c]) as f64).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / H;
         sum += d;
         max = max.max(d);
         count += 1;
