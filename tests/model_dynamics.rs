@@ -37,7 +37,7 @@ fn free_params(mode: Mode, dt: f64) -> Params {
         mode,
         gravity: [0.0; 3],
         timestep: dt,
-        rotation_iterations: 2,
+        rotation_iterations: Params::default().rotation_iterations,
     }
 }
 

@@ -43,7 +43,7 @@ fn press(l: &Layout) -> (Model, State) {
         mode: Mode::Force,
         gravity: [0.0; 3],
         timestep: 2e-4,
-        rotation_iterations: 2,
+        rotation_iterations: Params::default().rotation_iterations,
     };
     let m = Model::new(l, &[material], params).unwrap();
     assert!(

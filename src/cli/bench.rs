@@ -62,17 +62,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     ];
     drop((grm_layout, voxel_layout));
     let tool = pressing_tool(&scene);
+    let pinned = pin_to_last_cpu();
     if !args.json {
         let fill =
             |m: &Model| 100.0 * m.element_count() as f64 / (m.batch_count() * model::LANES) as f64;
         eprintln!(
             "bench: {} — {} GRM and {} voxel elements ({:.1} % and {:.1} % of SIMD lanes used), \
-             {steps} steps each after {WARMUP} warm-up",
+             {steps} steps each after {WARMUP} warm-up, {}",
             scene.name,
             runs[0].model.element_count(),
             runs[1].model.element_count(),
             fill(&runs[0].model),
             fill(&runs[1].model),
+            match pinned {
+                Some(cpu) => format!("on CPU {cpu}"),
+                None => "not pinned (sched_setaffinity refused)".into(),
+            }
         );
     }
     for s in 0..WARMUP + steps {
@@ -93,6 +98,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         print_text(&report);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Pins this thread to the highest-numbered CPU, so the bench runs on one
+/// core; the CPU, or `None` if the system refused.
+fn pin_to_last_cpu() -> Option<usize> {
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cpu = n - 1;
+    // SAFETY: `set` is a plain bit set that CPU_ZERO/CPU_SET initialise;
+    // sched_setaffinity reads it for this thread (pid 0) and nothing else.
+    let ok = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_ZERO(&mut set);
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    };
+    ok.then_some(cpu)
 }
 
 /// The scene's tool, centred over the grid, pressed into the highest

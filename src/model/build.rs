@@ -183,7 +183,27 @@ impl Model {
             }
         }
         let mut vorder: Vec<u32> = (0..nv as u32).collect();
-        vorder.sort_by_key(|&v| (tile_of_batch[last[v as usize] as usize], v));
+        // Within a tile, by the number of elements at the vertex: the
+        // summation's inner loop then runs the same length many times in a
+        // row, and its exit branch is predicted.
+        let degree: Vec<u32> = {
+            let mut d = vec![0u32; nv];
+            for lane in &lanes {
+                for &e in lane.iter().filter(|&&e| e != u32::MAX) {
+                    for &v in layout.vertices(e) {
+                        d[v as usize] += 1;
+                    }
+                }
+            }
+            d
+        };
+        vorder.sort_by_key(|&v| {
+            (
+                tile_of_batch[last[v as usize] as usize],
+                degree[v as usize],
+                v,
+            )
+        });
         let mut model_of = vec![0u32; nv];
         for (mv, &v) in vorder.iter().enumerate() {
             model_of[v as usize] = mv as u32;
