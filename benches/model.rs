@@ -37,13 +37,25 @@ fn bench(c: &mut Criterion) {
     ] {
         let (m, mut s, mut ws, tool) = setup(file);
         let mut g = c.benchmark_group(name);
+        // Phases that change the state start each run from the same one.
+        let fresh = || s.clone();
         g.bench_function("a_elastic", |b| {
-            b.iter(|| phases::elastic(&m, &mut s, &mut ws))
+            b.iter_batched_ref(
+                fresh,
+                |s| phases::elastic(&m, s, &mut ws),
+                BatchSize::LargeInput,
+            )
         });
         g.bench_function("c_summation", |b| b.iter(|| phases::summation(&m, &mut ws)));
-        g.bench_function("d_update", |b| b.iter(|| phases::update(&m, &mut s, &ws)));
+        g.bench_function("d_update", |b| {
+            b.iter_batched_ref(fresh, |s| phases::update(&m, s, &ws), BatchSize::LargeInput)
+        });
         g.bench_function("e_collision", |b| {
-            b.iter(|| phases::collision(&m, &mut s, &tool))
+            b.iter_batched_ref(
+                fresh,
+                |s| phases::collision(&m, s, &tool),
+                BatchSize::LargeInput,
+            )
         });
         let mut clock = WallClock::default();
         g.bench_function("step", |b| {

@@ -1,0 +1,71 @@
+//! The model step's contract: no allocation. A counting global allocator
+//! (per thread, so the test harness's other threads do not count) sees
+//! every allocation made while steps run, with the tool in contact.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::Path;
+
+use grm::config;
+use grm::layout::{self, BuildOptions};
+use grm::model::{self, Model, State, Tool, WallClock, Workspace};
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<Option<usize>> = const { Cell::new(None) };
+}
+
+// SAFETY: delegates to the system allocator; the counter is a plain
+// thread-local cell that allocates nothing itself.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
+        // SAFETY: forwarded unchanged.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
+        // SAFETY: forwarded unchanged.
+        unsafe { System.realloc(ptr, layout, new) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations(f: impl FnOnce()) -> usize {
+    COUNT.with(|c| c.set(Some(0)));
+    f();
+    COUNT.with(|c| c.replace(None)).unwrap()
+}
+
+#[test]
+fn a_step_allocates_nothing() {
+    let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    let m = Model::new(&l, &scene.materials, scene.params).unwrap();
+    let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
+    let tool = Tool::at(
+        scene.tool,
+        [0.016, 0.016, 0.032 + scene.tool.radius() * 0.5],
+    );
+    let mut clock = WallClock::default();
+    // The counter itself works.
+    assert_eq!(allocations(|| drop(vec![1u8; 16])), 1);
+    let mut contacts = 0;
+    let n = allocations(|| {
+        for _ in 0..200 {
+            contacts += model::step(&m, &mut s, &mut ws, Some(&tool), &mut clock)
+                .feedback
+                .contacts;
+        }
+    });
+    assert!(contacts > 0, "the tool touched the tissue");
+    assert_eq!(n, 0, "{n} allocations in 200 steps");
+}
