@@ -20,6 +20,10 @@ pub struct Args {
     /// Measured steps of each model (after 100 unmeasured ones).
     #[arg(long, default_value_t = 1000)]
     steps: u32,
+    /// Steps of one model before the other takes its turn (1: strictly
+    /// alternating, each step starting on caches the other just used).
+    #[arg(long, default_value_t = 50)]
+    block: u32,
 }
 
 /// Figures of one model, per element and step.
@@ -68,22 +72,32 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             |m: &Model| 100.0 * m.element_count() as f64 / (m.batch_count() * model::LANES) as f64;
         eprintln!(
             "bench: {} — {} GRM and {} voxel elements ({:.1} % and {:.1} % of SIMD lanes used), \
-             {steps} steps each after {WARMUP} warm-up, {}",
+             {steps} steps each after {WARMUP} warm-up, in blocks of {}, {}",
             scene.name,
             runs[0].model.element_count(),
             runs[1].model.element_count(),
             fill(&runs[0].model),
             fill(&runs[1].model),
+            args.block.max(1),
             match pinned {
                 Some(cpu) => format!("on CPU {cpu}"),
                 None => "not pinned (sched_setaffinity refused)".into(),
             }
         );
     }
-    for s in 0..WARMUP + steps {
+    // Interleaved in blocks: both models see the same machine over the
+    // run, and each runs a block of steps as a real-time loop would run
+    // it, with its own data in cache (step by step, each model would
+    // start every step on caches the other has just evicted).
+    let mut done = 0;
+    while done < WARMUP + steps {
+        let block = args.block.max(1).min(WARMUP + steps - done);
         for r in &mut runs {
-            r.step(&tool, s >= WARMUP);
+            for s in done..done + block {
+                r.step(&tool, s >= WARMUP);
+            }
         }
+        done += block;
     }
     let [g, v] = runs.map(|r| r.figures(steps));
     let report = Report {
