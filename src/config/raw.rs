@@ -181,7 +181,7 @@ pub struct ModelFile {
     pub gravity: [f64; 3],
     /// Time step of one model step, s (default: `0.001`).
     pub timestep: f64,
-    /// Rotation-extraction iterations per element per step (default: `1`).
+    /// Rotation-extraction iterations per element per step (default: `2`).
     pub rotation_iterations: i64,
 }
 

@@ -29,8 +29,7 @@ pub struct Params {
     /// Time step of one model step, s (default: `0.001`).
     pub timestep: f64,
     /// Rotation-extraction iterations per element per step, warm-started
-    /// from the last step (default: `1`; see `docs/model.md` for what a
-    /// second buys).
+    /// from the last step (default: `2`; see `docs/model.md`).
     pub rotation_iterations: u32,
 }
 
@@ -40,7 +39,7 @@ impl Default for Params {
             mode: Mode::Bounded { alpha: 1.0 },
             gravity: [0.0, 0.0, -9.81],
             timestep: 0.001,
-            rotation_iterations: 1,
+            rotation_iterations: 2,
         }
     }
 }
