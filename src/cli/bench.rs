@@ -99,6 +99,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         done += block;
     }
+    let critical = [0, 1].map(|i| runs[i].model.critical_timestep());
     let [g, v] = runs.map(|r| r.figures(steps));
     let report = Report {
         step_time_ratio: (g.ns_per_element_step * g.elements as f64)
@@ -110,6 +111,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_text(&report);
+        println!(
+            "Force mode would be stable below dt = {:.3} ms (GRM), {:.3} ms (voxel); this run: {:.3} ms, {:?}",
+            critical[0] * 1e3,
+            critical[1] * 1e3,
+            scene.params.timestep * 1e3,
+            scene.params.mode
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
