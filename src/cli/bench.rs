@@ -36,6 +36,18 @@ struct PhasesNs {
     collision: f64,
 }
 
+impl PhasesNs {
+    fn named(&self) -> [(&'static str, f64); 5] {
+        [
+            ("(a) elastic", self.elastic),
+            ("(b) reconstruction", self.reconstruction),
+            ("(c) summation", self.summation),
+            ("(d) update", self.update),
+            ("(e) collision", self.collision),
+        ]
+    }
+}
+
 #[derive(Debug, Serialize)]
 struct ModelFigures {
     elements: usize,
@@ -216,38 +228,18 @@ fn print_text(r: &Report) {
         r.grm.vertices, r.voxel.vertices
     );
     println!("ns per element-step by phase");
-    let rows = [
-        (
-            "(a) elastic",
-            r.grm.phases_ns_per_element.elastic,
-            r.voxel.phases_ns_per_element.elastic,
-        ),
-        (
-            "(b) reconstruction",
-            r.grm.phases_ns_per_element.reconstruction,
-            r.voxel.phases_ns_per_element.reconstruction,
-        ),
-        (
-            "(c) summation",
-            r.grm.phases_ns_per_element.summation,
-            r.voxel.phases_ns_per_element.summation,
-        ),
-        (
-            "(d) update",
-            r.grm.phases_ns_per_element.update,
-            r.voxel.phases_ns_per_element.update,
-        ),
-        (
-            "(e) collision",
-            r.grm.phases_ns_per_element.collision,
-            r.voxel.phases_ns_per_element.collision,
-        ),
-        (
-            "total",
-            r.grm.ns_per_element_step,
-            r.voxel.ns_per_element_step,
-        ),
-    ];
+    let (g, v) = (&r.grm.phases_ns_per_element, &r.voxel.phases_ns_per_element);
+    let mut rows: Vec<(&str, f64, f64)> = g
+        .named()
+        .iter()
+        .zip(v.named())
+        .map(|(&(n, a), (_, b))| (n, a, b))
+        .collect();
+    rows.push((
+        "total",
+        r.grm.ns_per_element_step,
+        r.voxel.ns_per_element_step,
+    ));
     for (name, g, v) in rows {
         println!("  {name:<20} {g:>8.2} {v:>12.2}");
     }
