@@ -344,3 +344,36 @@ fn the_tool_feels_minus_the_collision_forces() {
     }
     assert!(last.force[2] > 0.0, "{last:?}");
 }
+
+#[test]
+#[should_panic(expected = "not made for this model")]
+fn a_state_of_another_model_is_refused() {
+    let small = model_of(
+        &VoxelGrid::full([4, 4, 4], H),
+        vec![],
+        material(1.0, 0.0),
+        free_params(Mode::Force, 1e-4),
+    );
+    let large = model_of(
+        &VoxelGrid::full([8, 8, 8], H),
+        vec![],
+        material(1.0, 0.0),
+        free_params(Mode::Force, 1e-4),
+    );
+    let (mut s, mut ws) = (State::new(&small), Workspace::new(&large));
+    model::step(&large, &mut s, &mut ws, None, &mut WallClock::default());
+}
+
+#[test]
+#[should_panic(expected = "not made for this model")]
+fn a_resized_state_is_refused() {
+    let m = model_of(
+        &VoxelGrid::full([4, 4, 4], H),
+        vec![],
+        material(1.0, 0.0),
+        free_params(Mode::Force, 1e-4),
+    );
+    let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
+    s.u[0].truncate(3);
+    phases::elastic(&m, &mut s, &mut ws);
+}

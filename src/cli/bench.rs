@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use grm::config::Scene;
 use grm::layout::{self, BuildOptions};
-use grm::model::{self, Model, Phases, State, Tool, WallClock, Workspace};
+use grm::model::{self, Model, Phases, State, Tool, ToolShape, WallClock, Workspace};
 use serde::Serialize;
 
 #[derive(clap::Args)]
@@ -150,8 +150,8 @@ fn pin_to_last_cpu() -> Option<usize> {
     ok.then_some(cpu)
 }
 
-/// The scene's tool, centred over the grid, pressed into the highest
-/// tissue under its centre by half its radius.
+/// The scene's tool, upright, centred over the grid, its lowest point
+/// half its radius below the highest tissue under its centre.
 pub fn pressing_tool(scene: &Scene) -> Tool {
     let [nx, ny, nz] = scene.grid.dims();
     let (cx, cy) = (nx / 2, ny / 2);
@@ -161,9 +161,13 @@ pub fn pressing_tool(scene: &Scene) -> Tool {
         .map_or(nz as f64, |z| z as f64 + 1.0);
     let h = scene.grid.voxel_size();
     let r = scene.tool.radius() as f64;
+    let half = match scene.tool {
+        ToolShape::Sphere { .. } => 0.0,
+        ToolShape::Capsule { half_length, .. } => half_length as f64,
+    };
     Tool::at(
         scene.tool,
-        [cx as f64 * h, cy as f64 * h, top * h + r * 0.5].map(|x| x as f32),
+        [cx as f64 * h, cy as f64 * h, top * h + half + r * 0.5].map(|x| x as f32),
     )
 }
 

@@ -19,6 +19,9 @@ pub enum ModelError {
     Empty,
     /// An element's material index has no entry in the materials.
     UnknownMaterial(u8),
+    /// The per-element-vertex force buffer would need offsets beyond 32
+    /// bits (a voxel model of more than about 280³ voxels).
+    TooLarge,
 }
 
 impl fmt::Display for ModelError {
@@ -26,6 +29,10 @@ impl fmt::Display for ModelError {
         match self {
             ModelError::Empty => f.write_str("the layout has no element"),
             ModelError::UnknownMaterial(m) => write!(f, "no material with index {m}"),
+            ModelError::TooLarge => f.write_str(
+                "the model has too many element-vertex pairs for 32-bit offsets; \
+                 use the gradational layout or a smaller volume",
+            ),
         }
     }
 }
@@ -164,6 +171,9 @@ impl Model {
             slot0 += n as u32;
         }
         let slots = slot0 as usize;
+        if slots as u64 * 3 * LANES as u64 >= u32::MAX as u64 {
+            return Err(ModelError::TooLarge);
+        }
         let nb = batches.len();
 
         // Vertices by the tile of the last batch that touches them: the

@@ -50,7 +50,28 @@ fn have_avx2_fma() -> bool {
 /// Phase (a): every element's rotation (warm-started) and its forces on
 /// its vertices, into `ws.out`. Returns the number of element lanes done.
 pub fn elastic(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
+    check_state(model, state);
+    check_workspace(model, ws);
     elastic_batches(model, state, ws, 0..model.batches.len())
+}
+
+/// Panics unless `state` has the sizes `State::new(model)` gives: the
+/// unsafe kernels rely on them, and `State`'s vectors are public.
+pub(crate) fn check_state(model: &Model, state: &State) {
+    let n = model.nv + 1;
+    assert!(
+        state.u.iter().chain(&state.v).all(|a| a.len() == n)
+            && state.q.len() == model.batches.len() * 4 * L,
+        "the state was not made for this model (State::new)"
+    );
+}
+
+/// Panics unless `ws` has the sizes `Workspace::new(model)` gives.
+pub(crate) fn check_workspace(model: &Model, ws: &Workspace) {
+    assert!(
+        ws.out.len() == model.slots() * 3 * L && ws.force.iter().all(|f| f.len() == model.nv),
+        "the workspace was not made for this model (Workspace::new)"
+    );
 }
 
 /// Phase (a) on batches `range` only.
@@ -501,6 +522,7 @@ fn quat_to_matrix(q: &[f32]) -> [Lanes; 9] {
 /// Phase (c): each vertex's elastic force, the sum of its elements'.
 /// Returns the number of element-vertex terms summed.
 pub fn summation(model: &Model, ws: &mut Workspace) -> usize {
+    check_workspace(model, ws);
     summation_vertices(model, ws, 0..model.nv)
 }
 
@@ -539,6 +561,8 @@ pub(crate) fn summation_vertices(
 /// `v ← (v + dt (f/m + g)) · exp(−c dt)`, `u ← u + dt v`; fixed vertices
 /// keep `u` and `v`. Returns the number of vertices updated.
 pub fn update(model: &Model, state: &mut State, ws: &Workspace) -> usize {
+    check_state(model, state);
+    check_workspace(model, ws);
     #[cfg(target_arch = "x86_64")]
     if have_avx2_fma() {
         // SAFETY: the processor has AVX2 and FMA (checked above).
@@ -587,6 +611,7 @@ fn update_body<const FMA: bool>(model: &Model, state: &mut State, ws: &Workspace
 /// cells near the tool are looked at. Returns the feedback and the number
 /// of vertices tested.
 pub fn collision(model: &Model, state: &mut State, tool: &Tool) -> (Feedback, usize) {
+    check_state(model, state);
     let mut fb = Feedback::default();
     let margin = state.max_disp;
     let (lo, hi) = tool.bounds(margin);

@@ -174,6 +174,10 @@ impl Model {
     pub fn layout_vertex(&self, i: usize) -> u32 {
         self.layout_vertex[i]
     }
+    /// Element-vertex slots of all batches (each `LANES` wide).
+    pub(crate) fn slots(&self) -> usize {
+        self.batches.iter().map(|b| b.n as usize).sum()
+    }
     /// Number of batches (of [`LANES`] elements).
     pub fn batch_count(&self) -> usize {
         self.batches.len()
@@ -294,9 +298,8 @@ impl Workspace {
 
     /// Scratch sized for `model`.
     pub fn new(model: &Model) -> Self {
-        let slots: usize = model.batches.iter().map(|b| b.n as usize).sum();
         Self {
-            out: vec![0.0; slots * 3 * LANES],
+            out: vec![0.0; model.slots() * 3 * LANES],
             force: [
                 vec![0.0; model.nv],
                 vec![0.0; model.nv],

@@ -70,6 +70,11 @@ pub struct StepReport {
 
 /// Advances `state` by one time step of `model.params().timestep`.
 /// Allocates nothing (see the module's contract).
+///
+/// # Panics
+///
+/// If `state` or `ws` was not made for `model` (by `State::new` and
+/// `Workspace::new`) or has been resized since.
 pub fn step(
     model: &Model,
     state: &mut State,
@@ -77,6 +82,8 @@ pub fn step(
     tool: Option<&Tool>,
     clock: &mut impl PhaseClock,
 ) -> StepReport {
+    kernels::check_state(model, state);
+    kernels::check_workspace(model, ws);
     let mut r = StepReport::default();
     // (a) and (c) run tile by tile, so that a tile's vertices are summed
     // while its elements' forces are in cache; each is timed on its own.
