@@ -693,3 +693,59 @@ pub fn elastic_energy(model: &Model, ws: &Workspace) -> f64 {
     }
     e
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Capacity, Material};
+    use crate::layout::{self, BuildOptions};
+    use crate::model::Params;
+    use crate::volume::VoxelGrid;
+
+    /// The portable kernel and the one this processor runs agree: tests
+    /// elsewhere only exercise the latter here.
+    #[test]
+    fn portable_and_simd_elastic_kernels_agree() {
+        let mut grid = VoxelGrid::full([13, 11, 9], 1e-3);
+        grid.set([6, 5, 4], crate::volume::EMPTY);
+        let opts = BuildOptions {
+            capacity: Capacity {
+                elements: 1.0,
+                vertices: 1.0,
+            },
+            ..BuildOptions::plain(3)
+        };
+        let l = layout::build(&grid, &opts);
+        let mat = Material {
+            stiffness: 3.0,
+            damping: 0.0,
+            density: 1000.0,
+            separation_threshold: 1.0,
+        };
+        let m = Model::new(&l, &[mat], Params::default()).unwrap();
+        let mut a = State::new(&m);
+        for i in 0..m.nv {
+            let x = m.rest_position(i);
+            a.u[0][i] = 3e-4 * (x[1] * 900.0).sin();
+            a.u[1][i] = 2e-4 * (x[2] * 700.0).cos() - 1e-4;
+            a.u[2][i] = 4e-4 * (x[0] * 500.0).sin();
+        }
+        let mut b = a.clone();
+        let (mut wa, mut wb) = (Workspace::new(&m), Workspace::new(&m));
+        for _ in 0..3 {
+            elastic(&m, &mut a, &mut wa);
+            elastic_body::<false>(&m, &mut b, &mut wb, 0..m.batches.len());
+        }
+        let scale = wa.out.iter().fold(0f32, |x, y| x.max(y.abs()));
+        assert!(scale > 0.0);
+        let worst = wa
+            .out
+            .iter()
+            .zip(&wb.out)
+            .fold(0f32, |x, (p, q)| x.max((p - q).abs()));
+        assert!(
+            worst <= 1e-4 * scale,
+            "kernels differ by {worst} of {scale}"
+        );
+    }
+}
