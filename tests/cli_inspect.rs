@@ -104,3 +104,59 @@ fn a_bad_scene_exits_2_and_says_where() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no such scene file"));
 }
+
+#[test]
+fn bench_json_has_exactly_the_documented_keys() {
+    let out = grm(&["bench", "cube:12", "--json", "--steps", "20"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let keys = |v: &serde_json::Value| {
+        let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+        k.sort();
+        k
+    };
+    assert_eq!(keys(&v), ["grm", "step_time_ratio", "voxel"]);
+    for model in ["grm", "voxel"] {
+        let m = &v[model];
+        assert_eq!(
+            keys(m),
+            [
+                "elements",
+                "ns_per_element_step",
+                "phases_ns_per_element",
+                "steps_per_s",
+                "vertices"
+            ]
+        );
+        assert_eq!(
+            keys(&m["phases_ns_per_element"]),
+            [
+                "collision",
+                "elastic",
+                "reconstruction",
+                "summation",
+                "update"
+            ]
+        );
+        assert!(m["ns_per_element_step"].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(v["voxel"]["elements"], 1728);
+    assert!(v["grm"]["elements"].as_u64().unwrap() < 1728);
+    let ratio = v["step_time_ratio"].as_f64().unwrap();
+    assert!(ratio > 0.0 && ratio.is_finite());
+}
+
+#[test]
+fn bench_runs_the_default_scene() {
+    let out = grm(&["bench", "--steps", "5"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("(e) collision"));
+}
