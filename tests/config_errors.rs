@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use grm::config::{self, SceneError};
+use grm::config::{self, ConfigError};
 
 const GOOD: &str = r#"Scene(
     volume: (
@@ -20,7 +20,7 @@ const GOOD: &str = r#"Scene(
 )
 "#;
 
-fn err(src: &str) -> SceneError {
+fn err(src: &str) -> ConfigError {
     match config::parse(src, Path::new("bad.ron"), None) {
         Ok(_) => panic!("expected an error for:\n{src}"),
         Err(e) => e,
@@ -34,7 +34,7 @@ fn with(from: &str, to: &str) -> String {
 }
 
 /// The error is at `line:col`, names `path`, and says `says`.
-fn check(e: &SceneError, line: usize, col: usize, path: &str, says: &str) {
+fn check(e: &ConfigError, line: usize, col: usize, path: &str, says: &str) {
     let text = e.to_string();
     let at = e.location().expect("errors in a file have a location");
     assert_eq!((at.line, at.col), (line, col), "{text}");
@@ -59,7 +59,7 @@ fn the_good_scene_is_good() {
 #[test]
 fn syntax_error() {
     let e = err(&with("dims: (16, 16, 16),", "dims: (16, 16 16),"));
-    assert!(matches!(e, SceneError::Parse { .. }));
+    assert!(matches!(e, ConfigError::Parse { .. }));
     check(&e, 4, 23, "volume.dims", "");
 }
 
@@ -90,7 +90,7 @@ fn unknown_shape() {
 #[test]
 fn wrong_type() {
     let e = err(&with("voxel_size: 0.001,", "voxel_size: \"fine\","));
-    assert!(matches!(e, SceneError::Parse { .. }));
+    assert!(matches!(e, ConfigError::Parse { .. }));
     check(&e, 3, 21, "volume.voxel_size", "Expected float");
 }
 
@@ -103,7 +103,7 @@ fn missing_required_key() {
 #[test]
 fn zero_voxel_size() {
     let e = err(&with("voxel_size: 0.001", "voxel_size: 0.0"));
-    assert!(matches!(e, SceneError::Invalid { .. }));
+    assert!(matches!(e, ConfigError::Invalid { .. }));
     check(&e, 3, 9, "volume.voxel_size", "must be in [1e-6, 1]");
 }
 
@@ -224,11 +224,8 @@ fn trailing_text_after_the_scene() {
 #[test]
 fn unreadable_file() {
     let e = config::load(Path::new("no/such/scene.ron")).unwrap_err();
-    assert!(matches!(e, SceneError::Read { .. }));
-    assert!(
-        e.to_string()
-            .starts_with("no/such/scene.ron: cannot read scene")
-    );
+    assert!(matches!(e, ConfigError::Read { .. }));
+    assert!(e.to_string().starts_with("no/such/scene.ron: cannot read"));
 }
 
 #[test]

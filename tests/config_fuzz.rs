@@ -1,4 +1,4 @@
-//! Mutation fuzzing of the shipped scenes: thousands of damaged variants
+//! Mutation fuzzing of the shipped scenes and trajectories: thousands of damaged variants
 //! (bytes deleted, tokens inserted, numbers replaced by extremes, lines
 //! duplicated, characters swapped). Not one may panic: each is an error
 //! or a valid scene, and a valid scene builds a layout with every
@@ -85,7 +85,7 @@ fn mutate(src: &str, rng: &mut Rng) -> String {
 }
 
 #[test]
-fn damaged_scenes_never_panic() {
+fn damaged_configs_never_panic() {
     let mut rng = Rng(0x5EED_2026);
     let mut panics = Vec::new();
     let (mut parsed, mut built) = (0, 0);
@@ -129,6 +129,35 @@ fn damaged_scenes_never_panic() {
             }
         }
     }
+    // Trajectories: parse and sample every valid mutant.
+    let mut trajectories: Vec<_> = std::fs::read_dir("configs/trajectories")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    trajectories.sort();
+    assert!(!trajectories.is_empty());
+    let mut sampled = 0;
+    for path in &trajectories {
+        let src = std::fs::read_to_string(path).unwrap();
+        for n in 0..400 {
+            let text = mutate(&src, &mut rng);
+            let result = catch_unwind(AssertUnwindSafe(|| {
+                let Ok(t) = config::trajectory::parse(&text, Path::new("mutant.ron"), 1e-3) else {
+                    return false;
+                };
+                for k in 0..20 {
+                    let (p, q) = t.pose_at(k as f64 * 0.2 - 0.5);
+                    assert!(p.iter().chain(&q).all(|x| x.is_finite()), "{p:?} {q:?}");
+                }
+                true
+            }));
+            match result {
+                Ok(s) => sampled += s as usize,
+                Err(_) => panics.push(format!("{}: mutant {n}:\n{text}", path.display())),
+            }
+        }
+    }
     assert!(
         panics.is_empty(),
         "{} mutants panicked; first:\n{}",
@@ -136,5 +165,6 @@ fn damaged_scenes_never_panic() {
         panics[0]
     );
     // The mutations must exercise both paths.
+    assert!(sampled > 50, "only {sampled} trajectory mutants parsed");
     assert!(parsed > 100 && built > 50, "parsed {parsed}, built {built}");
 }

@@ -120,3 +120,18 @@ fn materials_meeting_at_a_corner_stay_apart() {
     let e = l.element_at([3, 3, 3]).unwrap();
     assert_eq!(l.material(e), 1);
 }
+
+#[test]
+fn shipped_trajectories_load_against_their_scene() {
+    let scene = config::load(Path::new("configs/scenes/cube-64.ron")).unwrap();
+    let t = config::trajectory::load(
+        Path::new("configs/trajectories/press-cube-64.ron"),
+        scene.grid.voxel_size(),
+    )
+    .unwrap();
+    assert_eq!(t.duration(), 2.0);
+    // Pressing: 4 voxels into the top face at the hold.
+    let r = t.tool.unwrap().radius();
+    let bottom = t.pose_at(1.0).0[2] - r;
+    assert!((bottom - 0.060).abs() < 1e-6, "{bottom}");
+}

@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use grm::config::{self, SceneError};
+use grm::config::{self, ConfigError};
 use grm::layout::{self, BuildOptions};
 
 /// A NIfTI-1 single-file image of u8 labels, `label(x, y, z)`.
@@ -84,7 +84,7 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     path
 }
 
-fn scene(dir: &Path, volume: &str) -> Result<config::Scene, SceneError> {
+fn scene(dir: &Path, volume: &str) -> Result<config::Scene, ConfigError> {
     let src = format!("Scene(volume: ({volume}))");
     config::parse(&src, &dir.join("scene.ron"), Some(dir))
 }

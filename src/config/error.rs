@@ -1,4 +1,5 @@
-//! Errors of loading a scene: each names the file, the line and column, and
+//! Errors of loading a config file (a scene, a trajectory): each names the
+//! file, the line and column, and
 //! the key path, and says what is allowed.
 
 use std::fmt;
@@ -23,8 +24,8 @@ impl fmt::Display for Location {
 
 /// The error of [`super::load`] and [`super::parse`].
 #[derive(Debug)]
-pub enum SceneError {
-    /// The scene file could not be read.
+pub enum ConfigError {
+    /// The file could not be read.
     Read {
         file: PathBuf,
         source: std::io::Error,
@@ -47,32 +48,33 @@ pub enum SceneError {
     },
 }
 
-impl SceneError {
+impl ConfigError {
     /// The key path the error is about (empty for read errors and top-level
     /// syntax errors).
     pub fn path(&self) -> &str {
         match self {
-            SceneError::Read { .. } => "",
-            SceneError::Parse { path, .. } | SceneError::Invalid { path, .. } => path,
+            ConfigError::Read { .. } => "",
+            ConfigError::Parse { path, .. } | ConfigError::Invalid { path, .. } => path,
         }
     }
 
     /// Where the error is, if it is inside the file.
     pub fn location(&self) -> Option<&Location> {
         match self {
-            SceneError::Read { .. } => None,
-            SceneError::Parse { at, .. } | SceneError::Invalid { at, .. } => Some(at),
+            ConfigError::Read { .. } => None,
+            ConfigError::Parse { at, .. } | ConfigError::Invalid { at, .. } => Some(at),
         }
     }
 }
 
-impl fmt::Display for SceneError {
+impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SceneError::Read { file, source } => {
-                write!(f, "{}: cannot read scene: {source}", file.display())
+            ConfigError::Read { file, source } => {
+                write!(f, "{}: cannot read: {source}", file.display())
             }
-            SceneError::Parse { at, path, message } | SceneError::Invalid { at, path, message } => {
+            ConfigError::Parse { at, path, message }
+            | ConfigError::Invalid { at, path, message } => {
                 if path.is_empty() {
                     write!(f, "{at}: {message}")
                 } else {
@@ -83,10 +85,10 @@ impl fmt::Display for SceneError {
     }
 }
 
-impl std::error::Error for SceneError {
+impl std::error::Error for ConfigError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
-            SceneError::Read { source, .. } => Some(source),
+            ConfigError::Read { source, .. } => Some(source),
             _ => None,
         }
     }

@@ -3,16 +3,18 @@
 //!
 //! Every key, with its default, is documented in `docs/config.md`. An
 //! unknown key, a missing key, a wrong type or a value out of range is a
-//! [`SceneError`] that names the file, `line:column` and key path.
+//! [`ConfigError`] that names the file, `line:column` and key path.
 
+mod check;
 mod error;
 pub mod locate;
 pub mod raw;
 mod resolve;
+pub mod trajectory;
 
 use std::path::{Path, PathBuf};
 
-pub use error::{Location, SceneError};
+pub use error::{ConfigError, Location};
 pub use resolve::{MAX_MATERIALS, deepest_level};
 
 use crate::volume::VoxelGrid;
@@ -91,8 +93,8 @@ pub struct Capacity {
 
 /// Reads and checks the scene file at `path`. Relative paths inside it
 /// (a `label_file`) are taken from the scene file's directory.
-pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    let src = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+pub fn load(path: &Path) -> Result<Scene, ConfigError> {
+    let src = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
         file: path.to_path_buf(),
         source,
     })?;
@@ -107,12 +109,18 @@ pub fn default_scene() -> Scene {
 
 /// Parses and checks scene text. `file` names it in errors and gives the
 /// default scene name; `dir` is where relative paths are resolved.
-pub fn parse(src: &str, file: &Path, dir: Option<&Path>) -> Result<Scene, SceneError> {
-    let raw = parse_raw(src, file)?;
-    resolve::resolve(&resolve::Ctx { src, file, dir }, raw)
+pub fn parse(src: &str, file: &Path, dir: Option<&Path>) -> Result<Scene, ConfigError> {
+    let raw: raw::SceneFile = parse_ron(src, file, "scene")?;
+    resolve::resolve(&check::Ctx { src, file, dir }, raw)
 }
 
-fn parse_raw(src: &str, file: &Path) -> Result<raw::SceneFile, SceneError> {
+/// Parses RON text into `T`, with errors located in it; `what` names the
+/// kind of file in messages.
+fn parse_ron<T: serde::de::DeserializeOwned>(
+    src: &str,
+    file: &Path,
+    what: &str,
+) -> Result<T, ConfigError> {
     let opts =
         ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
     let at = |span: ron::error::Span| {
@@ -124,18 +132,18 @@ fn parse_raw(src: &str, file: &Path) -> Result<raw::SceneFile, SceneError> {
         }
     };
     let mut de =
-        ron::Deserializer::from_str_with_options(src, &opts).map_err(|e| SceneError::Parse {
+        ron::Deserializer::from_str_with_options(src, &opts).map_err(|e| ConfigError::Parse {
             at: at(e.span),
             path: String::new(),
             message: e.code.to_string(),
         })?;
-    let value: raw::SceneFile = match serde_path_to_error::deserialize(&mut de) {
+    let value: T = match serde_path_to_error::deserialize(&mut de) {
         Ok(v) => v,
         Err(e) => {
             let path = key_path(e.path());
             let code = e.into_inner();
             let spanned = de.span_error(code);
-            return Err(SceneError::Parse {
+            return Err(ConfigError::Parse {
                 at: at(spanned.span),
                 path,
                 message: spanned.code.to_string(),
@@ -144,10 +152,10 @@ fn parse_raw(src: &str, file: &Path) -> Result<raw::SceneFile, SceneError> {
     };
     de.end().map_err(|code| {
         let spanned = de.span_error(code);
-        SceneError::Parse {
+        ConfigError::Parse {
             at: at(spanned.span),
             path: String::new(),
-            message: format!("{} after the scene", spanned.code),
+            message: format!("{} after the {what}", spanned.code),
         }
     })?;
     Ok(value)

@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use super::error::{Location, SceneError};
-use super::locate::{self, Seg};
+use super::check::{Ctx, P};
+use super::error::ConfigError;
 use super::raw::{
     AnchorFile, MaterialFile, MaterialPatch, ModeFile, ModelFile, SceneFile, ShapeOp, ToolFile,
     ToolShapeFile, Units, VolumeFile,
@@ -17,100 +17,8 @@ use crate::volume::{self, EMPTY, MAX_DIM, MAX_VOXELS, Shape, VoxelGrid};
 /// Largest number of materials: the scene's plus one per region.
 pub const MAX_MATERIALS: usize = 255;
 
-/// Context for errors: the text and the name of the file being resolved.
-pub(super) struct Ctx<'a> {
-    pub src: &'a str,
-    pub file: &'a Path,
-    /// Directory that relative paths in the scene are resolved against.
-    pub dir: Option<&'a Path>,
-}
-
-/// A key path under construction.
-#[derive(Clone, Default)]
-struct P(Vec<Seg>);
-
-impl P {
-    fn k(&self, key: &str) -> P {
-        let mut v = self.0.clone();
-        v.push(Seg::Key(key.into()));
-        P(v)
-    }
-    fn i(&self, index: usize) -> P {
-        let mut v = self.0.clone();
-        v.push(Seg::Index(index));
-        P(v)
-    }
-}
-
-impl Ctx<'_> {
-    fn invalid(&self, path: &P, message: impl Into<String>) -> SceneError {
-        let (line, col) = locate::locate(self.src, &path.0);
-        SceneError::Invalid {
-            at: Location {
-                file: self.file.to_path_buf(),
-                line,
-                col,
-            },
-            path: locate::display(&path.0),
-            message: message.into(),
-        }
-    }
-
-    fn positive(&self, path: &P, v: f64, what: &str) -> Result<f64, SceneError> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(self.invalid(
-                path,
-                format!("{what} must be a positive finite number, got {v}"),
-            ))
-        }
-    }
-
-    /// `v` in `lo..=hi` (`lo` itself excluded when `open`).
-    fn range(
-        &self,
-        path: &P,
-        v: f64,
-        (lo, open, hi): (f64, bool, f64),
-        what: &str,
-    ) -> Result<f64, SceneError> {
-        let above = if open { v > lo } else { v >= lo };
-        if v.is_finite() && above && v <= hi {
-            Ok(v)
-        } else {
-            let left = if open { "(" } else { "[" };
-            let (lo, hi) = (num(lo), num(hi));
-            Err(self.invalid(
-                path,
-                format!("{what} must be in {left}{lo}, {hi}], got {v}"),
-            ))
-        }
-    }
-
-    fn point(&self, path: &P, v: [f64; 3]) -> Result<[f64; 3], SceneError> {
-        for (a, x) in v.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(
-                    self.invalid(&path.i(a), format!("coordinates must be finite, got {x}"))
-                );
-            }
-        }
-        Ok(v)
-    }
-}
-
-/// A bound as people write it: `1000`, `0.5`, `1e-6`, `1e9`.
-fn num(x: f64) -> String {
-    if x != 0.0 && !(1e-3..1e5).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
-
 /// Checks a parsed scene file and builds its volume.
-pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, SceneError> {
+pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
     let root = P::default();
     let name = match f.name {
         Some(n) if n.trim().is_empty() => {
@@ -249,7 +157,7 @@ fn grid_shape(
     ctx: &Ctx,
     vol: &P,
     v: &VolumeFile,
-) -> Result<([u32; 3], f64, LabelSource), SceneError> {
+) -> Result<([u32; 3], f64, LabelSource), ConfigError> {
     let dims_given = match v.dims {
         Some(d) => {
             for (a, &n) in d.iter().enumerate() {
@@ -351,7 +259,7 @@ fn grid_shape(
 pub const MAX_COORD_VOXELS: f64 = 1e7;
 
 /// A checked shape in voxel coordinates.
-fn scaled_shape(ctx: &Ctx, p: &P, s: &Shape, scale: f64) -> Result<Shape, SceneError> {
+fn scaled_shape(ctx: &Ctx, p: &P, s: &Shape, scale: f64) -> Result<Shape, ConfigError> {
     let v = shape(ctx, p, s)?.scaled(scale);
     let (lo, hi) = v.bounds();
     let within = |x: f64| x.is_finite() && x.abs() <= MAX_COORD_VOXELS;
@@ -376,7 +284,7 @@ fn scaled_shape(ctx: &Ctx, p: &P, s: &Shape, scale: f64) -> Result<Shape, SceneE
     Ok(v)
 }
 
-fn shape(ctx: &Ctx, p: &P, s: &Shape) -> Result<Shape, SceneError> {
+fn shape(ctx: &Ctx, p: &P, s: &Shape) -> Result<Shape, ConfigError> {
     Ok(match *s {
         Shape::Box { min, max } => {
             let (min, max) = (ctx.point(&p.k("min"), min)?, ctx.point(&p.k("max"), max)?);
@@ -428,7 +336,7 @@ pub const DAMPING: (f64, bool, f64) = (0.0, false, 1e6);
 pub const DENSITY: (f64, bool, f64) = (0.0, true, 1e5);
 pub const SEPARATION: (f64, bool, f64) = (0.0, true, 1e9);
 
-fn material(ctx: &Ctx, p: &P, m: &MaterialFile) -> Result<Material, SceneError> {
+fn material(ctx: &Ctx, p: &P, m: &MaterialFile) -> Result<Material, ConfigError> {
     Ok(Material {
         stiffness: ctx.range(
             &p.k("stiffness"),
@@ -447,7 +355,7 @@ fn material(ctx: &Ctx, p: &P, m: &MaterialFile) -> Result<Material, SceneError> 
     })
 }
 
-fn patch(ctx: &Ctx, p: &P, base: &Material, m: &MaterialPatch) -> Result<Material, SceneError> {
+fn patch(ctx: &Ctx, p: &P, base: &Material, m: &MaterialPatch) -> Result<Material, ConfigError> {
     material(
         ctx,
         p,
@@ -460,7 +368,7 @@ fn patch(ctx: &Ctx, p: &P, base: &Material, m: &MaterialPatch) -> Result<Materia
     )
 }
 
-fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, SceneError> {
+fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, ConfigError> {
     Ok(match *a {
         AnchorFile::Box { min, max } => {
             let (min, max) = (ctx.point(&p.k("min"), min)?, ctx.point(&p.k("max"), max)?);
@@ -509,7 +417,7 @@ pub const TIMESTEP: (f64, bool, f64) = (0.0, true, 0.1);
 pub const ALPHA: (f64, bool, f64) = (0.0, true, 1.0);
 pub const GRAVITY: (f64, bool, f64) = (-1000.0, false, 1000.0);
 
-fn model_params(ctx: &Ctx, p: &P, m: &ModelFile) -> Result<Params, SceneError> {
+fn model_params(ctx: &Ctx, p: &P, m: &ModelFile) -> Result<Params, ConfigError> {
     let mode = match m.mode {
         ModeFile::Force => Mode::Force,
         ModeFile::Bounded { alpha } => Mode::Bounded {
@@ -545,7 +453,7 @@ fn tool_shape(
     t: &ToolFile,
     voxel_size: f64,
     scale: f64,
-) -> Result<ToolShape, SceneError> {
+) -> Result<ToolShape, ConfigError> {
     // Lengths in voxels (the scene's units times `scale`), then metres.
     let metres = |v: f64| (v * scale * voxel_size) as f32;
     let length = |path: &P, v: f64, what: &str, open: bool| {
@@ -574,7 +482,7 @@ fn tool_shape(
     })
 }
 
-fn factor(ctx: &Ctx, p: &P, v: f64) -> Result<f64, SceneError> {
+fn factor(ctx: &Ctx, p: &P, v: f64) -> Result<f64, ConfigError> {
     if v.is_finite() && (1.0..=64.0).contains(&v) {
         Ok(v)
     } else {

@@ -1,0 +1,100 @@
+//! Checking values of a config file with errors that point into it: a
+//! key path under construction ([`P`]) and the text it is found in
+//! ([`Ctx`]).
+
+use std::path::Path;
+
+use super::error::{ConfigError, Location};
+use super::locate::{self, Seg};
+
+/// Context for errors: the text and the name of the file being resolved.
+pub(crate) struct Ctx<'a> {
+    pub src: &'a str,
+    pub file: &'a Path,
+    /// Directory that relative paths in the file are resolved against.
+    pub dir: Option<&'a Path>,
+}
+
+/// A key path under construction.
+#[derive(Clone, Default)]
+pub(crate) struct P(pub Vec<Seg>);
+
+impl P {
+    pub fn k(&self, key: &str) -> P {
+        let mut v = self.0.clone();
+        v.push(Seg::Key(key.into()));
+        P(v)
+    }
+    pub fn i(&self, index: usize) -> P {
+        let mut v = self.0.clone();
+        v.push(Seg::Index(index));
+        P(v)
+    }
+}
+
+impl Ctx<'_> {
+    pub fn invalid(&self, path: &P, message: impl Into<String>) -> ConfigError {
+        let (line, col) = locate::locate(self.src, &path.0);
+        ConfigError::Invalid {
+            at: Location {
+                file: self.file.to_path_buf(),
+                line,
+                col,
+            },
+            path: locate::display(&path.0),
+            message: message.into(),
+        }
+    }
+
+    pub fn positive(&self, path: &P, v: f64, what: &str) -> Result<f64, ConfigError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.invalid(
+                path,
+                format!("{what} must be a positive finite number, got {v}"),
+            ))
+        }
+    }
+
+    /// `v` in `lo..=hi` (`lo` itself excluded when `open`).
+    pub fn range(
+        &self,
+        path: &P,
+        v: f64,
+        (lo, open, hi): (f64, bool, f64),
+        what: &str,
+    ) -> Result<f64, ConfigError> {
+        let above = if open { v > lo } else { v >= lo };
+        if v.is_finite() && above && v <= hi {
+            Ok(v)
+        } else {
+            let left = if open { "(" } else { "[" };
+            let (lo, hi) = (num(lo), num(hi));
+            Err(self.invalid(
+                path,
+                format!("{what} must be in {left}{lo}, {hi}], got {v}"),
+            ))
+        }
+    }
+
+    pub fn point(&self, path: &P, v: [f64; 3]) -> Result<[f64; 3], ConfigError> {
+        for (a, x) in v.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(
+                    self.invalid(&path.i(a), format!("coordinates must be finite, got {x}"))
+                );
+            }
+        }
+        Ok(v)
+    }
+}
+
+/// A bound as people write it: `1000`, `0.5`, `1e-6`, `1e9`.
+pub(crate) fn num(x: f64) -> String {
+    if x != 0.0 && !(1e-3..1e5).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}

@@ -1,0 +1,238 @@
+//! Tool trajectories (`configs/trajectories/*.ron`): pose keyframes over
+//! time, interpolated — the scripted tool of benches, tests and runs.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::check::{Ctx, P};
+use super::error::ConfigError;
+use super::raw::{ToolShapeFile, Units};
+use crate::model::ToolShape;
+
+/// What a trajectory file says.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Trajectory")]
+pub struct TrajectoryFile {
+    /// Units of positions and tool lengths (default: `Voxels`).
+    #[serde(default)]
+    pub units: Units,
+    /// The tool's shape, replacing the scene's (default: the scene's).
+    #[serde(default)]
+    pub tool: Option<ToolShapeFile>,
+    /// Poses over time, times strictly increasing.
+    pub keyframes: Vec<KeyframeFile>,
+}
+
+/// One pose.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Key")]
+pub struct KeyframeFile {
+    /// Time, s, from the start of the run.
+    pub t: f64,
+    /// Tool position (its centre).
+    pub position: [f64; 3],
+    /// Unit quaternion `(w, x, y, z)`, normalised on loading (default:
+    /// `(1, 0, 0, 0)`).
+    #[serde(default = "identity")]
+    pub orientation: [f64; 4],
+}
+
+fn identity() -> [f64; 4] {
+    [1.0, 0.0, 0.0, 0.0]
+}
+
+/// A checked trajectory, in metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// The tool's shape if the file gives one.
+    pub tool: Option<ToolShape>,
+    times: Vec<f64>,
+    positions: Vec<[f32; 3]>,
+    orientations: Vec<[f32; 4]>,
+}
+
+impl Trajectory {
+    /// Duration, s (the last keyframe's time).
+    pub fn duration(&self) -> f64 {
+        *self.times.last().unwrap_or(&0.0)
+    }
+
+    /// Number of keyframes (at least one).
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Always false: a trajectory has at least one keyframe.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// The pose at time `t`: positions interpolated linearly, orientations
+    /// by normalised linear interpolation along the shorter arc; the first
+    /// pose before the first keyframe, the last after the last. Allocates
+    /// nothing.
+    pub fn pose_at(&self, t: f64) -> ([f32; 3], [f32; 4]) {
+        let n = self.times.len();
+        let i = self.times.partition_point(|&k| k <= t);
+        if i == 0 {
+            return (self.positions[0], self.orientations[0]);
+        }
+        if i == n {
+            return (self.positions[n - 1], self.orientations[n - 1]);
+        }
+        let (t0, t1) = (self.times[i - 1], self.times[i]);
+        let s = ((t - t0) / (t1 - t0)) as f32;
+        let (p0, p1) = (self.positions[i - 1], self.positions[i]);
+        let (q0, mut q1) = (self.orientations[i - 1], self.orientations[i]);
+        if (0..4).map(|k| q0[k] * q1[k]).sum::<f32>() < 0.0 {
+            q1 = q1.map(|x| -x);
+        }
+        let p = [0, 1, 2].map(|k| p0[k] + (p1[k] - p0[k]) * s);
+        let q = [0, 1, 2, 3].map(|k| q0[k] + (q1[k] - q0[k]) * s);
+        let len = q.iter().map(|x| x * x).sum::<f32>().sqrt();
+        (p, q.map(|x| x / len))
+    }
+}
+
+/// Reads and checks the trajectory at `path`, for a scene of voxel edge
+/// `voxel_size` (metres; positions in `Voxels` are multiplied by it).
+pub fn load(path: &Path, voxel_size: f64) -> Result<Trajectory, ConfigError> {
+    let src = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    parse(&src, path, voxel_size)
+}
+
+/// Parses and checks trajectory text; `file` names it in errors.
+pub fn parse(src: &str, file: &Path, voxel_size: f64) -> Result<Trajectory, ConfigError> {
+    let f: TrajectoryFile = super::parse_ron(src, file, "trajectory")?;
+    let ctx = Ctx {
+        src,
+        file,
+        dir: None,
+    };
+    let root = P::default();
+    let to_metres = match f.units {
+        Units::Voxels => voxel_size,
+        Units::Metres => 1.0,
+    };
+    let keys = root.k("keyframes");
+    if f.keyframes.is_empty() {
+        return Err(ctx.invalid(&keys, "a trajectory needs at least one keyframe"));
+    }
+    let mut times = Vec::with_capacity(f.keyframes.len());
+    let mut positions = Vec::with_capacity(f.keyframes.len());
+    let mut orientations = Vec::with_capacity(f.keyframes.len());
+    for (i, k) in f.keyframes.iter().enumerate() {
+        let p = keys.i(i);
+        let t = ctx.range(&p.k("t"), k.t, (0.0, false, 1e7), "the time (s)")?;
+        if let Some(&last) = times.last()
+            && t <= last
+        {
+            return Err(ctx.invalid(
+                &p.k("t"),
+                format!("keyframe times must increase: {t} s after {last} s"),
+            ));
+        }
+        let pos = ctx.point(&p.k("position"), k.position)?;
+        let metres = pos.map(|x| x * to_metres);
+        if metres.iter().any(|x| x.abs() > 1e3) {
+            return Err(ctx.invalid(
+                &p.k("position"),
+                format!("the position is {metres:?} m; it must stay within 1 km"),
+            ));
+        }
+        let q = k.orientation;
+        let len = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(len.is_finite() && len > 1e-9) {
+            return Err(ctx.invalid(
+                &p.k("orientation"),
+                "the orientation must be a non-zero quaternion (w, x, y, z)",
+            ));
+        }
+        times.push(t);
+        positions.push(metres.map(|x| x as f32));
+        orientations.push(q.map(|x| (x / len) as f32));
+    }
+    let tool = match &f.tool {
+        None => None,
+        Some(shape) => {
+            let p = root.k("tool");
+            let len = |path: &P, v: f64, open: bool| {
+                ctx.range(path, v, (0.0, open, 1e3 / to_metres), "a tool length")
+                    .map(|v| (v * to_metres) as f32)
+            };
+            Some(match *shape {
+                ToolShapeFile::Sphere { radius } => ToolShape::Sphere {
+                    radius: len(&p.k("radius"), radius, true)?,
+                },
+                ToolShapeFile::Capsule {
+                    radius,
+                    half_length,
+                } => ToolShape::Capsule {
+                    radius: len(&p.k("radius"), radius, true)?,
+                    half_length: len(&p.k("half_length"), half_length, false)?,
+                },
+            })
+        }
+    };
+    Ok(Trajectory {
+        tool,
+        times,
+        positions,
+        orientations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SRC: &str = "Trajectory(
+    keyframes: [
+        (t: 0.0, position: (32, 32, 70)),
+        (t: 1.0, position: (32, 32, 60), orientation: (0, 0, 0, 1)),
+        (t: 3.0, position: (40, 32, 60), orientation: (0, 0, 0, 1)),
+    ],
+)";
+
+    #[test]
+    fn poses_interpolate_and_hold_at_the_ends() {
+        let tr = parse(SRC, Path::new("t.ron"), 0.001).unwrap();
+        assert_eq!(tr.len(), 3);
+        assert_eq!(tr.duration(), 3.0);
+        let (p, q) = tr.pose_at(-1.0);
+        assert_eq!((p, q), ([0.032, 0.032, 0.070], [1.0, 0.0, 0.0, 0.0]));
+        let (p, _) = tr.pose_at(0.5);
+        assert!((p[2] - 0.065).abs() < 1e-6, "{p:?}");
+        // Half-way from identity to a half turn about z: a quarter turn.
+        let (_, q) = tr.pose_at(0.5);
+        assert!(
+            (q[0] - q[3]).abs() < 1e-6 && (q[0] - 0.5f32.sqrt()).abs() < 1e-6,
+            "{q:?}"
+        );
+        let (p, _) = tr.pose_at(2.0);
+        assert!((p[0] - 0.036).abs() < 1e-6, "{p:?}");
+        assert_eq!(tr.pose_at(9.0).0, [0.040, 0.032, 0.060]);
+    }
+
+    #[test]
+    fn times_must_increase() {
+        let bad = SRC.replace("t: 3.0", "t: 0.5");
+        let e = parse(&bad, Path::new("t.ron"), 0.001).unwrap_err();
+        assert_eq!(e.path(), "keyframes[2].t");
+        assert!(e.to_string().starts_with("t.ron:5:10: "), "{e}");
+    }
+
+    #[test]
+    fn a_zero_quaternion_is_refused() {
+        let bad = SRC.replace(
+            "orientation: (0, 0, 0, 1)),\n        (t: 3.0",
+            "orientation: (0, 0, 0, 0)),\n        (t: 3.0",
+        );
+        let e = parse(&bad, Path::new("t.ron"), 0.001).unwrap_err();
+        assert_eq!(e.path(), "keyframes[1].orientation");
+    }
+}
