@@ -11,7 +11,12 @@ use grm::model::{self, Model, State, Tool, WallClock, Workspace, phases};
 fn setup(file: &str) -> (Model, State, Workspace, Tool) {
     let scene = config::load(Path::new(file)).unwrap();
     let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
-    let m = Model::new(&l, &scene.materials, scene.params).unwrap();
+    // Gravity off, as in `grm bench`: the block stays under the tool.
+    let params = grm::model::Params {
+        gravity: [0.0; 3],
+        ..scene.params
+    };
+    let m = Model::new(&l, &scene.materials, params).unwrap();
     let [nx, ny, nz] = scene.grid.dims();
     let h = scene.grid.voxel_size() as f32;
     let r = scene.tool.radius();

@@ -72,9 +72,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let opts = BuildOptions::from_scene(&scene);
     let grm_layout = layout::build(&scene.grid, &opts);
     let voxel_layout = layout::build_voxel_model(&scene.grid, &opts);
+    // Without gravity: under its own weight a block can sag away from the
+    // fixed tool (cube-64 in bounded mode at 1 kHz sags about 20 mm) and
+    // the collision phase would find nothing to push. Gravity does not
+    // change what a step costs.
+    let params = model::Params {
+        gravity: [0.0; 3],
+        ..scene.params
+    };
     let mut runs = [
-        Run::new(Model::new(&grm_layout, &scene.materials, scene.params)?),
-        Run::new(Model::new(&voxel_layout, &scene.materials, scene.params)?),
+        Run::new(Model::new(&grm_layout, &scene.materials, params)?),
+        Run::new(Model::new(&voxel_layout, &scene.materials, params)?),
     ];
     drop((grm_layout, voxel_layout));
     let tool = pressing_tool(&scene);
@@ -112,6 +120,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         done += block;
     }
     let critical = [0, 1].map(|i| runs[i].model.critical_timestep());
+    let contacts = [0, 1].map(|i| runs[i].contacts as f64 / steps as f64);
     let [g, v] = runs.map(|r| r.figures(steps));
     let report = Report {
         step_time_ratio: (g.ns_per_element_step * g.elements as f64)
@@ -123,6 +132,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_text(&report);
+        println!(
+            "tool contacts per step: {:.1} (GRM), {:.1} (voxel); gravity off for the bench",
+            contacts[0], contacts[1]
+        );
         println!(
             "Force mode would be stable below dt = {:.3} ms (GRM), {:.3} ms (voxel); this run: {:.3} ms, {:?}",
             critical[0] * 1e3,
@@ -177,6 +190,7 @@ struct Run {
     ws: Workspace,
     clock: WallClock,
     ns: Phases,
+    contacts: u64,
 }
 
 impl Run {
@@ -187,6 +201,7 @@ impl Run {
             model,
             clock: WallClock::default(),
             ns: Phases::default(),
+            contacts: 0,
         }
     }
 
@@ -200,6 +215,7 @@ impl Run {
         );
         if measure {
             self.ns.add(&r.ns);
+            self.contacts += r.feedback.contacts as u64;
         }
     }
 
