@@ -377,3 +377,28 @@ fn a_resized_state_is_refused() {
     s.u[0].truncate(3);
     phases::elastic(&m, &mut s, &mut ws);
 }
+
+/// The broad phase follows the tissue where it has moved: a block moved
+/// far from rest (as a sagging or carried one is) is still found under the
+/// tool, by looking at a few vertices only.
+#[test]
+fn the_broad_phase_finds_tissue_far_from_its_rest_place() {
+    let grid = VoxelGrid::full([32, 32, 16], H);
+    let m = model_of(&grid, vec![], material(1.0, 1.0), free_params(Mode::Bounded { alpha: 1.0 }, 1e-3));
+    let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
+    // Everything 12 voxels down and 5 across.
+    for i in 0..m.vertex_count() {
+        s.u[0][i] = (5.0 * H) as f32;
+        s.u[2][i] = (-12.0 * H) as f32;
+    }
+    // One step without forces refreshes what the broad phase knows.
+    phases::update(&m, &mut s, &ws);
+    phases::elastic(&m, &mut s, &mut ws);
+    let tool = Tool::at(
+        ToolShape::Sphere { radius: (3.0 * H) as f32 },
+        [(21.0 * H) as f32, (16.0 * H) as f32, ((16.0 - 12.0 + 2.0) * H) as f32],
+    );
+    let (fb, tested) = phases::collision(&m, &mut s, &tool);
+    assert!(fb.contacts > 0, "the moved surface is under the tool");
+    assert!(tested * 20 < m.vertex_count(), "tested {tested} of {}", m.vertex_count());
+}

@@ -242,6 +242,7 @@ impl Model {
             damp: vec![1.0; nv + 1],
             damping: vec![0.0; nv + 1],
             batches,
+            tile_rest: Vec::new(),
             tiles,
             idx: vec![dummy; slots * LANES],
             offset: vec![0; slots * 3 * LANES],
@@ -269,6 +270,20 @@ impl Model {
             }
         }
 
+        m.tile_rest = m
+            .tiles
+            .iter()
+            .map(|t| {
+                let mut b = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+                for v in t.vertices.0 as usize..t.vertices.1 as usize {
+                    for c in 0..3 {
+                        b.0[c] = b.0[c].min(m.rest[c][v]);
+                        b.1[c] = b.1[c].max(m.rest[c][v]);
+                    }
+                }
+                b
+            })
+            .collect();
         let hf = h as f32;
         let mut damping_sum = vec![0f64; nv];
         let mut count = vec![0u32; nv + 1];

@@ -61,7 +61,8 @@ pub(crate) fn check_state(model: &Model, state: &State) {
     let n = model.nv + 1;
     assert!(
         state.u.iter().chain(&state.v).all(|a| a.len() == n)
-            && state.q.len() == model.batches.len() * 4 * L,
+            && state.q.len() == model.batches.len() * 4 * L
+            && state.tile_u.len() == model.tiles.len(),
         "the state was not made for this model (State::new)"
     );
 }
@@ -583,7 +584,6 @@ fn update_body<const FMA: bool>(model: &Model, state: &mut State, ws: &Workspace
     let dt = model.params.timestep as f32;
     let g = model.params.gravity.map(|x| x as f32);
     let (im, free, damp) = (&model.inv_mass[..n], &model.free[..n], &model.damp[..n]);
-    let mut max2 = 0f32;
     for c in 0..3 {
         let (u, v, f) = (
             &mut state.u[c][..n],
@@ -597,12 +597,40 @@ fn update_body<const FMA: bool>(model: &Model, state: &mut State, ws: &Workspace
             u[i] = madd::<FMA>(dt * free[i], vel, u[i]);
         }
     }
-    let (ux, uy, uz) = (&state.u[0][..n], &state.u[1][..n], &state.u[2][..n]);
-    for i in 0..n {
-        max2 = max2.max(ux[i] * ux[i] + uy[i] * uy[i] + uz[i] * uz[i]);
+    // Per tile, the range of each displacement component: the broad
+    // phase looks for a tile's vertices where the tool is, shifted back
+    // by how far they moved.
+    for (t, tile) in model.tiles.iter().enumerate() {
+        let (v0, v1) = (tile.vertices.0 as usize, tile.vertices.1 as usize);
+        let mut range = [[0f32; 3]; 2];
+        for c in 0..3 {
+            (range[0][c], range[1][c]) = min_max(&state.u[c][v0..v1]);
+        }
+        state.tile_u[t] = range;
     }
-    state.max_disp = max2.sqrt();
     n
+}
+
+/// Least and greatest of `xs` (±∞ when empty), in eight lanes written as
+/// compare-and-select so that they vectorise.
+#[inline(always)]
+fn min_max(xs: &[f32]) -> (f32, f32) {
+    let mut lo = [f32::INFINITY; 8];
+    let mut hi = [f32::NEG_INFINITY; 8];
+    let mut chunks = xs.chunks_exact(8);
+    for c in &mut chunks {
+        for l in 0..8 {
+            lo[l] = if c[l] < lo[l] { c[l] } else { lo[l] };
+            hi[l] = if c[l] > hi[l] { c[l] } else { hi[l] };
+        }
+    }
+    for (l, &x) in chunks.remainder().iter().enumerate() {
+        lo[l] = if x < lo[l] { x } else { lo[l] };
+        hi[l] = if x > hi[l] { x } else { hi[l] };
+    }
+    let lo = lo.iter().fold(f32::INFINITY, |a, &b| if b < a { b } else { a });
+    let hi = hi.iter().fold(f32::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+    (lo, hi)
 }
 
 /// Phase (e): push every vertex inside the tool out to its surface; the
@@ -613,65 +641,98 @@ fn update_body<const FMA: bool>(model: &Model, state: &mut State, ws: &Workspace
 pub fn collision(model: &Model, state: &mut State, tool: &Tool) -> (Feedback, usize) {
     check_state(model, state);
     let mut fb = Feedback::default();
-    let margin = state.max_disp;
-    let (lo, hi) = tool.bounds(margin);
-    let Some((c0, c1)) = model.grid.cells(lo, hi) else {
-        return (fb, 0);
-    };
+    let (lo, hi) = tool.bounds(0.0);
     let (a, b) = tool.segment();
     let r = tool.shape.radius();
     let dt = model.params.timestep as f32;
     let inv_dt = 1.0 / dt;
     let g = &model.grid;
     let mut tested = 0;
-    for z in c0[2]..=c1[2] {
-        for y in c0[1]..=c1[1] {
-            let row = (g.dims[0] * (y + g.dims[1] * z)) as usize;
-            let (s, e) = (
-                g.start[row + c0[0] as usize] as usize,
-                g.start[row + c1[0] as usize + 1] as usize,
-            );
-            for &v in &g.vertices[s..e] {
-                let v = v as usize;
-                tested += 1;
-                if model.free[v] == 0.0 {
-                    continue;
+    for (t, tile) in model.tiles.iter().enumerate() {
+        let (v0, v1) = (tile.vertices.0, tile.vertices.1);
+        if v0 == v1 {
+            continue;
+        }
+        // Where this tile's vertices must rest to be in the tool now: the
+        // tool's box moved back by their displacements, within the tile.
+        let [umin, umax] = state.tile_u[t];
+        let (rlo, rhi) = model.tile_rest[t];
+        let qlo = [0, 1, 2].map(|c| (lo[c] - umax[c]).max(rlo[c]));
+        let qhi = [0, 1, 2].map(|c| (hi[c] - umin[c]).min(rhi[c]));
+        if (0..3).any(|c| qlo[c] > qhi[c] || qlo[c].is_nan() || qhi[c].is_nan()) {
+            continue;
+        }
+        let Some((c0, c1)) = g.cells(qlo, qhi) else {
+            continue;
+        };
+        for z in c0[2]..=c1[2] {
+            for y in c0[1]..=c1[1] {
+                let row = (g.dims[0] * (y + g.dims[1] * z)) as usize;
+                let (s, e) = (
+                    g.start[row + c0[0] as usize] as usize,
+                    g.start[row + c1[0] as usize + 1] as usize,
+                );
+                for &v in &g.vertices[s..e] {
+                    if v < v0 || v >= v1 {
+                        continue; // another tile's: it is looked at there
+                    }
+                    let v = v as usize;
+                    tested += 1;
+                    if model.free[v] == 0.0 {
+                        continue;
+                    }
+                    push_out(model, state, tool, (a, b, r), inv_dt, v, &mut fb);
                 }
-                let x = state.position(model, v);
-                let c = closest_on_segment(x, a, b);
-                let d = [x[0] - c[0], x[1] - c[1], x[2] - c[2]];
-                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                if d2 >= r * r {
-                    continue;
-                }
-                let len = d2.sqrt();
-                // A vertex on the core itself is pushed up (+z).
-                let n = if len > 0.0 {
-                    d.map(|x| x / len)
-                } else {
-                    [0.0, 0.0, 1.0]
-                };
-                let depth = r - len;
-                let m = model.mass[v] as f64;
-                let mut f = [0f64; 3];
-                for k in 0..3 {
-                    let dx = n[k] * depth;
-                    state.u[k][v] += dx;
-                    state.v[k][v] += dx * inv_dt;
-                    f[k] = m * dx as f64 / (dt as f64 * dt as f64);
-                }
-                let arm = [0, 1, 2].map(|k| (x[k] + n[k] * depth - tool.position[k]) as f64);
-                for k in 0..3 {
-                    fb.force[k] -= f[k];
-                }
-                fb.torque[0] -= arm[1] * f[2] - arm[2] * f[1];
-                fb.torque[1] -= arm[2] * f[0] - arm[0] * f[2];
-                fb.torque[2] -= arm[0] * f[1] - arm[1] * f[0];
-                fb.contacts += 1;
             }
         }
     }
     (fb, tested)
+}
+
+/// Pushes vertex `v` out of the tool if it is inside, and adds the
+/// reaction to `fb`.
+#[inline]
+fn push_out(
+    model: &Model,
+    state: &mut State,
+    tool: &Tool,
+    (a, b, r): ([f32; 3], [f32; 3], f32),
+    inv_dt: f32,
+    v: usize,
+    fb: &mut Feedback,
+) {
+    let x = state.position(model, v);
+    let c = closest_on_segment(x, a, b);
+    let d = [x[0] - c[0], x[1] - c[1], x[2] - c[2]];
+    let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    if d2 >= r * r {
+        return;
+    }
+    let len = d2.sqrt();
+    // A vertex on the core itself is pushed up (+z).
+    let n = if len > 0.0 {
+        d.map(|x| x / len)
+    } else {
+        [0.0, 0.0, 1.0]
+    };
+    let depth = r - len;
+    let m = model.mass[v] as f64;
+    let dt = 1.0 / inv_dt as f64;
+    let mut f = [0f64; 3];
+    for k in 0..3 {
+        let dx = n[k] * depth;
+        state.u[k][v] += dx;
+        state.v[k][v] += dx * inv_dt;
+        f[k] = m * dx as f64 / (dt * dt);
+    }
+    let arm = [0, 1, 2].map(|k| (x[k] + n[k] * depth - tool.position[k]) as f64);
+    for k in 0..3 {
+        fb.force[k] -= f[k];
+    }
+    fb.torque[0] -= arm[1] * f[2] - arm[2] * f[1];
+    fb.torque[1] -= arm[2] * f[0] - arm[0] * f[2];
+    fb.torque[2] -= arm[0] * f[1] - arm[1] * f[0];
+    fb.contacts += 1;
 }
 
 /// Elastic energy `½ Σ_e s_e Σ_i |g_i − x_i|²` of the forces in `ws`

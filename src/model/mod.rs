@@ -90,6 +90,8 @@ pub struct Model {
     pub(crate) damping: Vec<f32>,
     pub(crate) batches: Vec<Batch>,
     pub(crate) tiles: Vec<Tile>,
+    /// Per tile: the bounds of its vertices' rest positions, m.
+    pub(crate) tile_rest: Vec<([f32; 3], [f32; 3])>,
     /// Per slot and lane: vertex index.
     pub(crate) idx: Vec<u32>,
     /// Per slot, component and lane: the vertex's lattice offset from its
@@ -127,8 +129,9 @@ pub struct State {
     pub v: [Vec<f32>; 3],
     /// Per batch, component (w x y z) and lane: element rotation.
     pub(crate) q: Vec<f32>,
-    /// Largest |u| after the last update, m (for the broad phase).
-    pub(crate) max_disp: f32,
+    /// Per tile: the least and greatest displacement of its vertices per
+    /// component after the last update, m (for the broad phase).
+    pub(crate) tile_u: Vec<[[f32; 3]; 2]>,
 }
 
 /// Scratch for a step.
@@ -245,7 +248,7 @@ impl State {
             u: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             v: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             q,
-            max_disp: 0.0,
+            tile_u: vec![[[0.0; 3]; 2]; model.tiles.len()],
         }
     }
 
