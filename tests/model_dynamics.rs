@@ -384,7 +384,12 @@ fn a_resized_state_is_refused() {
 #[test]
 fn the_broad_phase_finds_tissue_far_from_its_rest_place() {
     let grid = VoxelGrid::full([32, 32, 16], H);
-    let m = model_of(&grid, vec![], material(1.0, 1.0), free_params(Mode::Bounded { alpha: 1.0 }, 1e-3));
+    let m = model_of(
+        &grid,
+        vec![],
+        material(1.0, 1.0),
+        free_params(Mode::Bounded { alpha: 1.0 }, 1e-3),
+    );
     let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
     // Everything 12 voxels down and 5 across.
     for i in 0..m.vertex_count() {
@@ -395,10 +400,20 @@ fn the_broad_phase_finds_tissue_far_from_its_rest_place() {
     phases::update(&m, &mut s, &ws);
     phases::elastic(&m, &mut s, &mut ws);
     let tool = Tool::at(
-        ToolShape::Sphere { radius: (3.0 * H) as f32 },
-        [(21.0 * H) as f32, (16.0 * H) as f32, ((16.0 - 12.0 + 2.0) * H) as f32],
+        ToolShape::Sphere {
+            radius: (3.0 * H) as f32,
+        },
+        [
+            (21.0 * H) as f32,
+            (16.0 * H) as f32,
+            ((16.0 - 12.0 + 2.0) * H) as f32,
+        ],
     );
     let (fb, tested) = phases::collision(&m, &mut s, &tool);
     assert!(fb.contacts > 0, "the moved surface is under the tool");
-    assert!(tested * 20 < m.vertex_count(), "tested {tested} of {}", m.vertex_count());
+    assert!(
+        tested * 20 < m.vertex_count(),
+        "tested {tested} of {}",
+        m.vertex_count()
+    );
 }

@@ -628,8 +628,12 @@ fn min_max(xs: &[f32]) -> (f32, f32) {
         lo[l] = if x < lo[l] { x } else { lo[l] };
         hi[l] = if x > hi[l] { x } else { hi[l] };
     }
-    let lo = lo.iter().fold(f32::INFINITY, |a, &b| if b < a { b } else { a });
-    let hi = hi.iter().fold(f32::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+    let lo = lo
+        .iter()
+        .fold(f32::INFINITY, |a, &b| if b < a { b } else { a });
+    let hi = hi
+        .iter()
+        .fold(f32::NEG_INFINITY, |a, &b| if b > a { b } else { a });
     (lo, hi)
 }
 
