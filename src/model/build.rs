@@ -178,11 +178,15 @@ impl Model {
 
         // Vertices by the tile of the last batch that touches them: the
         // summation of a tile's vertices runs right after its elements.
+        // One pass over the elements' vertices: the last batch at each
+        // vertex, and how many elements it has (its incidence count).
         let mut last = vec![0u32; nv];
+        let mut degree = vec![0u32; nv];
         for (b, lane) in lanes.iter().enumerate() {
             for &e in lane.iter().filter(|&&e| e != u32::MAX) {
                 for &v in layout.vertices(e) {
                     last[v as usize] = last[v as usize].max(b as u32);
+                    degree[v as usize] += 1;
                 }
             }
         }
@@ -196,17 +200,6 @@ impl Model {
         // Within a tile, by the number of elements at the vertex: the
         // summation's inner loop then runs the same length many times in a
         // row, and its exit branch is predicted.
-        let degree: Vec<u32> = {
-            let mut d = vec![0u32; nv];
-            for lane in &lanes {
-                for &e in lane.iter().filter(|&&e| e != u32::MAX) {
-                    for &v in layout.vertices(e) {
-                        d[v as usize] += 1;
-                    }
-                }
-            }
-            d
-        };
         vorder.sort_by_key(|&v| {
             (
                 tile_of_batch[last[v as usize] as usize],
@@ -287,6 +280,9 @@ impl Model {
         let hf = h as f32;
         let mut damping_sum = vec![0f64; nv];
         let mut count = vec![0u32; nv + 1];
+        for (v, &d) in degree.iter().enumerate() {
+            count[model_of[v] as usize + 1] = d;
+        }
         for (b, lane) in lanes.iter().enumerate() {
             let batch = m.batches[b];
             let n = batch.n as usize;
@@ -337,7 +333,6 @@ impl Model {
                     a[4] += r[0] * r[2];
                     a[5] += r[1] * r[2];
                     spread += (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) / (h * h);
-                    count[model_of[v as usize] as usize + 1] += 1;
                 }
                 for (d, x) in a.iter().enumerate() {
                     m.arest[(b * 6 + d) * LANES + l] = *x as f32;

@@ -645,7 +645,7 @@ fn min_max(xs: &[f32]) -> (f32, f32) {
 pub fn collision(model: &Model, state: &mut State, tool: &Tool) -> (Feedback, usize) {
     check_state(model, state);
     let mut fb = Feedback::default();
-    let (lo, hi) = tool.bounds(0.0);
+    let (lo, hi) = tool.bounds();
     let (a, b) = tool.segment();
     let r = tool.shape.radius();
     let dt = model.params.timestep as f32;

@@ -75,10 +75,10 @@ impl Tool {
         )
     }
 
-    /// Axis-aligned bounds of the tool, grown by `margin`.
-    pub fn bounds(&self, margin: f32) -> ([f32; 3], [f32; 3]) {
+    /// Axis-aligned bounds of the tool.
+    pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
         let (a, b) = self.segment();
-        let r = self.shape.radius() + margin;
+        let r = self.shape.radius();
         (
             [0, 1, 2].map(|i| a[i].min(b[i]) - r),
             [0, 1, 2].map(|i| a[i].max(b[i]) + r),
