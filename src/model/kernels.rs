@@ -564,6 +564,11 @@ pub(crate) fn summation_vertices(
 pub fn update(model: &Model, state: &mut State, ws: &Workspace) -> usize {
     check_state(model, state);
     check_workspace(model, ws);
+    update_checked(model, state, ws)
+}
+
+/// Phase (d) for a state and workspace already checked (by `step`).
+pub(crate) fn update_checked(model: &Model, state: &mut State, ws: &Workspace) -> usize {
     #[cfg(target_arch = "x86_64")]
     if have_avx2_fma() {
         // SAFETY: the processor has AVX2 and FMA (checked above).
@@ -644,6 +649,15 @@ fn min_max(xs: &[f32]) -> (f32, f32) {
 /// of vertices tested.
 pub fn collision(model: &Model, state: &mut State, tool: &Tool) -> (Feedback, usize) {
     check_state(model, state);
+    collision_checked(model, state, tool)
+}
+
+/// Phase (e) for a state already checked against the model (by `step`).
+pub(crate) fn collision_checked(
+    model: &Model,
+    state: &mut State,
+    tool: &Tool,
+) -> (Feedback, usize) {
     let mut fb = Feedback::default();
     let (lo, hi) = tool.bounds();
     let (a, b) = tool.segment();

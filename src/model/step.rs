@@ -102,10 +102,10 @@ pub fn step(
     // (b) Reconstruction lands with the cutting part; timed from now on.
     let t2 = clock.now_ns();
     let t3 = clock.now_ns();
-    r.work.update = kernels::update(model, state, ws) as u64;
+    r.work.update = kernels::update_checked(model, state, ws) as u64;
     let t4 = clock.now_ns();
     if let Some(tool) = tool {
-        let (fb, tested) = kernels::collision(model, state, tool);
+        let (fb, tested) = kernels::collision_checked(model, state, tool);
         r.feedback = fb;
         r.work.collision = tested as u64;
     }
