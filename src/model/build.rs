@@ -133,7 +133,13 @@ impl Model {
         }
         let nv = layout.vertex_count();
         let h = layout.voxel_size();
-        let dummy = nv as u32;
+        // Room for topology change, from the layout's reserved capacity:
+        // new vertices, and for new elements batches and slots (a new
+        // element has 8 vertices at level 0 and rarely more than
+        // `NEW_SLOTS` on average, rebuilt parents included).
+        let nv_cap = layout.vertex_capacity().max(nv);
+        let extra = layout.element_capacity().saturating_sub(ne);
+        let dummy = nv_cap as u32;
 
         // Elements by (tile, vertex count), layout order within.
         let tile_of = |e: u32| {
@@ -171,10 +177,13 @@ impl Model {
             slot0 += n as u32;
         }
         let slots = slot0 as usize;
-        if slots as u64 * 3 * LANES as u64 >= u32::MAX as u64 {
+        let nb = batches.len();
+        let slot_cap = slots + extra * NEW_SLOTS;
+        let batch_cap = nb + extra.div_ceil(NEW_PER_BATCH) + MAX_OPEN_N;
+        if slot_cap as u64 * 3 * LANES as u64 >= u32::MAX as u64 {
             return Err(ModelError::TooLarge);
         }
-        let nb = batches.len();
+        batches.reserve_exact(batch_cap - nb);
 
         // Vertices by the tile of the last batch that touches them: the
         // summation of a tile's vertices runs right after its elements.
@@ -223,33 +232,61 @@ impl Model {
         }
 
         let positions: Vec<[u32; 3]> = vorder.iter().map(|&v| layout.position(v)).collect();
+        let mut slot_batch = vec![u32::MAX; slot_cap];
+        for (b, batch) in batches.iter().enumerate() {
+            let s0 = batch.slot0 as usize;
+            slot_batch[s0..s0 + batch.n as usize].fill(b as u32);
+        }
+        let mut layout_vertex = Vec::with_capacity(nv_cap);
+        layout_vertex.extend_from_slice(&vorder);
+        let vn = nv_cap + 1;
         let mut m = Model {
             params,
             voxel_size: h,
             nv,
+            static_nv: nv,
+            nv_cap,
+            static_batches: nb,
+            batch_cap,
+            slot_cap,
+            slots_used: slots,
+            slot_batch,
+            lane_damping: vec![0.0; batch_cap * LANES],
+            open_by_n: vec![u32::MAX; MAX_OPEN_N],
+            deferred: Vec::with_capacity(nv_cap),
+            is_deferred: vec![false; vn],
             elements: ne,
-            rest: [vec![0.0; nv + 1], vec![0.0; nv + 1], vec![0.0; nv + 1]],
-            mass: vec![0.0; nv + 1],
-            inv_mass: vec![0.0; nv + 1],
-            free: vec![0.0; nv + 1],
-            damp: vec![1.0; nv + 1],
-            damping: vec![0.0; nv + 1],
+            rest: [vec![0.0; vn], vec![0.0; vn], vec![0.0; vn]],
+            mass: vec![0.0; vn],
+            inv_mass: vec![0.0; vn],
+            free: vec![0.0; vn],
+            damp: vec![1.0; vn],
+            damping: vec![0.0; vn],
             batches,
             tile_rest: Vec::new(),
             tiles,
-            idx: vec![dummy; slots * LANES],
-            offset: vec![0; slots * 3 * LANES],
-            centre: vec![0.0; nb * 3 * LANES],
-            arest: vec![0.0; nb * 6 * LANES],
-            stiffness: vec![0.0; nb * LANES],
-            element_mass: vec![0.0; nb * LANES],
-            scale: vec![0.0; nb * LANES],
-            lane_element: vec![u32::MAX; nb * LANES],
+            idx: vec![dummy; slot_cap * LANES],
+            offset: vec![0; slot_cap * 3 * LANES],
+            centre: vec![0.0; batch_cap * 3 * LANES],
+            arest: vec![0.0; batch_cap * 6 * LANES],
+            stiffness: vec![0.0; batch_cap * LANES],
+            element_mass: vec![0.0; batch_cap * LANES],
+            scale: vec![0.0; batch_cap * LANES],
+            lane_element: vec![u32::MAX; batch_cap * LANES],
             inc_start: Vec::new(),
+            inc_end: Vec::new(),
+            inc_room: Vec::new(),
             inc: Vec::new(),
-            layout_vertex: vorder.clone(),
+            layout_vertex,
             grid: RestGrid::new(layout.lut().lattice_dims(), &positions, h),
         };
+        // Lanes not yet used are padding: an identity `Σ R0 R0ᵀ` keeps
+        // their rotation defined.
+        for b in nb..batch_cap {
+            for d in 0..3 {
+                m.arest[(b * 6 + d) * LANES..(b * 6 + d + 1) * LANES].fill(1.0);
+            }
+        }
         for (mv, &v) in vorder.iter().enumerate() {
             let p = layout.position(v);
             for c in 0..3 {
@@ -300,6 +337,7 @@ impl Model {
                 let mat = materials
                     .get(layout.material(e) as usize)
                     .ok_or(ModelError::UnknownMaterial(layout.material(e)))?;
+                m.lane_damping[bl] = mat.damping as f32;
                 let vs = layout.vertices(e);
                 let lv = layout.level(e) as u32;
                 let origin = layout.block(e).map(|x| x << lv);
@@ -361,7 +399,9 @@ impl Model {
             count[v + 1] += count[v];
         }
         let mut fill = count.clone();
-        let mut inc = vec![0u32; count[nv] as usize];
+        let n_inc = count[nv] as usize;
+        let mut inc = Vec::with_capacity(n_inc + (slot_cap - slots) * LANES + 4 * (nv_cap - nv));
+        inc.resize(n_inc, 0u32);
         for (b, batch) in m.batches.iter().enumerate() {
             for i in 0..batch.n as usize {
                 let slot = batch.slot0 as usize + i;
@@ -375,12 +415,25 @@ impl Model {
                 }
             }
         }
+        let total = count[nv];
+        count.resize(vn, total);
+        m.inc_end = count[1..].to_vec();
+        m.inc_end.push(total);
+        m.inc_room = m.inc_end.clone();
         m.inc_start = count;
         m.inc = inc;
         m.set_params(params);
         Ok(m)
     }
 }
+
+/// Slots reserved per element of the layout's extra element capacity.
+const NEW_SLOTS: usize = 12;
+/// Elements per made batch assumed in reserving batches (lanes are
+/// shared by elements of one vertex count).
+const NEW_PER_BATCH: usize = 4;
+/// Vertex counts a made element may have: `0..MAX_OPEN_N`.
+pub(crate) const MAX_OPEN_N: usize = 512;
 
 /// A rest offset as the kernels compute it: `(offset − centre) · h`, in
 /// single precision.

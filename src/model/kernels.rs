@@ -58,10 +58,10 @@ pub fn elastic(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
 /// Panics unless `state` has the sizes `State::new(model)` gives: the
 /// unsafe kernels rely on them, and `State`'s vectors are public.
 pub(crate) fn check_state(model: &Model, state: &State) {
-    let n = model.nv + 1;
+    let n = model.nv_cap + 1;
     assert!(
         state.u.iter().chain(&state.v).all(|a| a.len() == n)
-            && state.q.len() == model.batches.len() * 4 * L
+            && state.q.len() == model.batch_cap * 4 * L
             && state.tile_u.len() == model.tiles.len(),
         "the state was not made for this model (State::new)"
     );
@@ -70,7 +70,7 @@ pub(crate) fn check_state(model: &Model, state: &State) {
 /// Panics unless `ws` has the sizes `Workspace::new(model)` gives.
 pub(crate) fn check_workspace(model: &Model, ws: &Workspace) {
     assert!(
-        ws.out.len() == model.slots() * 3 * L && ws.force.iter().all(|f| f.len() == model.nv),
+        ws.out.len() == model.slot_cap * 3 * L && ws.force.iter().all(|f| f.len() == model.nv_cap),
         "the workspace was not made for this model (Workspace::new)"
     );
 }
@@ -527,6 +527,45 @@ pub fn summation(model: &Model, ws: &mut Workspace) -> usize {
     summation_vertices(model, ws, 0..model.nv)
 }
 
+/// The summed force of vertex `v`.
+#[inline(always)]
+fn sum_vertex(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
+    let (a, b) = (model.inc_start[v] as usize, model.inc_end[v] as usize);
+    let (mut x, mut y, mut z) = (0f32, 0f32, 0f32);
+    for &o in &model.inc[a..b] {
+        let o = o as usize;
+        debug_assert!(o + 2 * L < out.len());
+        // SAFETY: every incidence is written (by `Model::new` and the
+        // edits) as the offset of a slot's x component,
+        // `slot · 3 · LANES + lane`, with the slot below `slot_cap`, and
+        // the buffer is `slot_cap · 3 · LANES` long (checked by
+        // `check_workspace`), so `o + 2·LANES` is inside it.
+        unsafe {
+            x += *out.get_unchecked(o);
+            y += *out.get_unchecked(o + L);
+            z += *out.get_unchecked(o + 2 * L);
+        }
+    }
+    ([x, y, z], b - a)
+}
+
+/// Phase (c) for the deferred vertices (those made or joined by topology
+/// change), after the batches made by it.
+pub(crate) fn summation_deferred(model: &Model, ws: &mut Workspace) -> usize {
+    let out = &ws.out;
+    let [fx, fy, fz] = &mut ws.force;
+    let mut terms = 0;
+    for &v in &model.deferred {
+        let v = v as usize;
+        let (f, n) = sum_vertex(model, out, v);
+        fx[v] = f[0];
+        fy[v] = f[1];
+        fz[v] = f[2];
+        terms += n;
+    }
+    terms
+}
+
 /// Phase (c) for vertices `range` only.
 pub(crate) fn summation_vertices(
     model: &Model,
@@ -535,25 +574,13 @@ pub(crate) fn summation_vertices(
 ) -> usize {
     let out = &ws.out;
     let [fx, fy, fz] = &mut ws.force;
-    let terms = (model.inc_start[range.end] - model.inc_start[range.start]) as usize;
+    let mut terms = 0;
     for v in range {
-        let (a, b) = (model.inc_start[v] as usize, model.inc_start[v + 1] as usize);
-        let (mut x, mut y, mut z) = (0f32, 0f32, 0f32);
-        for &o in &model.inc[a..b] {
-            let o = o as usize;
-            debug_assert!(o + 2 * L < out.len());
-            // SAFETY: `Model::new` writes each incidence as the offset of a
-            // slot's x component, `slot · 3 · LANES + lane`, with the slot
-            // inside the buffer, so `o + 2·LANES` is too.
-            unsafe {
-                x += *out.get_unchecked(o);
-                y += *out.get_unchecked(o + L);
-                z += *out.get_unchecked(o + 2 * L);
-            }
-        }
-        fx[v] = x;
-        fy[v] = y;
-        fz[v] = z;
+        let (f, n) = sum_vertex(model, out, v);
+        fx[v] = f[0];
+        fy[v] = f[1];
+        fz[v] = f[2];
+        terms += n;
     }
     terms
 }
@@ -702,6 +729,13 @@ pub(crate) fn collision_checked(
                     push_out(model, state, tool, (a, b, r), inv_dt, v, &mut fb);
                 }
             }
+        }
+    }
+    // Vertices made by topology change are in no tile: each is tested.
+    for v in model.static_nv..model.nv {
+        tested += 1;
+        if model.free[v] != 0.0 {
+            push_out(model, state, tool, (a, b, r), inv_dt, v, &mut fb);
         }
     }
     (fb, tested)

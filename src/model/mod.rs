@@ -30,12 +30,14 @@
 //! See `docs/model.md`.
 
 mod build;
+mod edit;
 mod kernels;
 mod params;
 mod step;
 mod tool;
 
 pub use build::ModelError;
+pub use edit::{Full, LaneRef, RestElement};
 pub use params::{Mode, Params};
 pub use step::{PhaseClock, Phases, StepReport, WallClock, step};
 pub use tool::{Feedback, Tool, ToolShape};
@@ -76,9 +78,34 @@ pub(crate) struct Tile {
 pub struct Model {
     pub(crate) params: Params,
     pub(crate) voxel_size: f64,
-    /// Real vertices; arrays below have one more, a dummy that padding
-    /// lanes point at.
+    /// Vertices in use, `0..nv`: the layout's (`0..static_nv`, summed
+    /// tile by tile) then those made by topology change.
     pub(crate) nv: usize,
+    /// Vertices of the layout, in tiles.
+    pub(crate) static_nv: usize,
+    /// Room for vertices; per-vertex arrays hold one more, a dummy at
+    /// index `nv_cap` that padding lanes point at.
+    pub(crate) nv_cap: usize,
+    /// Batches of the layout, in tiles; batches after them were made by
+    /// topology change and run after the tiles.
+    pub(crate) static_batches: usize,
+    /// Room for batches and element-vertex slots: per-batch and per-slot
+    /// arrays are this long from the start.
+    pub(crate) batch_cap: usize,
+    pub(crate) slot_cap: usize,
+    /// Slots in use (the next new batch starts here).
+    pub(crate) slots_used: usize,
+    /// Per slot: its batch.
+    pub(crate) slot_batch: Vec<u32>,
+    /// Per batch and lane: the element's material damping rate, 1/s.
+    pub(crate) lane_damping: Vec<f32>,
+    /// Per vertex count: the made batch new elements of that count go to
+    /// first (`u32::MAX`: none yet).
+    pub(crate) open_by_n: Vec<u32>,
+    /// Vertices summed after the dynamic batches (every vertex made by
+    /// topology change, and every one that gained an element since).
+    pub(crate) deferred: Vec<u32>,
+    pub(crate) is_deferred: Vec<bool>,
     pub(crate) elements: usize,
     pub(crate) rest: [Vec<f32>; 3],
     pub(crate) mass: Vec<f32>,
@@ -111,8 +138,12 @@ pub struct Model {
     pub(crate) scale: Vec<f32>,
     /// Per batch and lane: the layout element, or `u32::MAX` for padding.
     pub(crate) lane_element: Vec<u32>,
-    /// CSR over vertices: offsets into the per-slot force buffer.
+    /// Per vertex: its incidences are `inc[inc_start[v]..inc_end[v]]`,
+    /// offsets into the per-slot force buffer; `inc_room[v]` is where its
+    /// room in `inc` ends (a list that outgrows it moves to the end).
     pub(crate) inc_start: Vec<u32>,
+    pub(crate) inc_end: Vec<u32>,
+    pub(crate) inc_room: Vec<u32>,
     pub(crate) inc: Vec<u32>,
     /// Per model vertex: the layout vertex it is.
     pub(crate) layout_vertex: Vec<u32>,
@@ -177,9 +208,13 @@ impl Model {
     pub fn layout_vertex(&self, i: usize) -> u32 {
         self.layout_vertex[i]
     }
-    /// Element-vertex slots of all batches (each `LANES` wide).
-    pub(crate) fn slots(&self) -> usize {
-        self.batches.iter().map(|b| b.n as usize).sum()
+    /// Vertices the model has room for without allocating.
+    pub fn vertex_capacity(&self) -> usize {
+        self.nv_cap
+    }
+    /// Batches the model has room for.
+    pub fn batch_capacity(&self) -> usize {
+        self.batch_cap
     }
     /// Number of batches (of [`LANES`] elements).
     pub fn batch_count(&self) -> usize {
@@ -191,7 +226,7 @@ impl Model {
     /// `ω_max² = max over vertices of Σ k_e / m_i` (Gershgorin's bound on
     /// the stiffness over the mass). `Mode::Bounded` has no such limit.
     pub fn critical_timestep(&self) -> f64 {
-        let mut ksum = vec![0f64; self.nv + 1];
+        let mut ksum = vec![0f64; self.nv_cap + 1];
         for (b, batch) in self.batches.iter().enumerate() {
             for i in 0..batch.n as usize {
                 let slot = batch.slot0 as usize + i;
@@ -220,14 +255,12 @@ impl Model {
         for (b, batch) in self.batches.iter().enumerate() {
             for l in 0..LANES {
                 let i = b * LANES + l;
-                let k = self.stiffness[i] as f64;
-                self.scale[i] = match params.mode {
-                    Mode::Force => k,
-                    Mode::Bounded { alpha } => {
-                        let cap = alpha * self.element_mass[i] as f64 / (batch.n as f64 * dt * dt);
-                        k.min(cap)
-                    }
-                } as f32;
+                self.scale[i] = edit::lane_scale(
+                    &params,
+                    self.stiffness[i] as f64,
+                    self.element_mass[i] as f64,
+                    batch.n as usize,
+                );
             }
         }
         for (d, &c) in self.damp.iter_mut().zip(&self.damping) {
@@ -239,9 +272,9 @@ impl Model {
 impl State {
     /// At rest: no displacement, no velocity, every rotation the identity.
     pub fn new(model: &Model) -> Self {
-        let n = model.nv + 1;
-        let mut q = vec![0f32; model.batches.len() * 4 * LANES];
-        for b in 0..model.batches.len() {
+        let n = model.nv_cap + 1;
+        let mut q = vec![0f32; model.batch_cap * 4 * LANES];
+        for b in 0..model.batch_cap {
             q[b * 4 * LANES..b * 4 * LANES + LANES].fill(1.0);
         }
         Self {
@@ -302,11 +335,11 @@ impl Workspace {
     /// Scratch sized for `model`.
     pub fn new(model: &Model) -> Self {
         Self {
-            out: vec![0.0; model.slots() * 3 * LANES],
+            out: vec![0.0; model.slot_cap * 3 * LANES],
             force: [
-                vec![0.0; model.nv],
-                vec![0.0; model.nv],
-                vec![0.0; model.nv],
+                vec![0.0; model.nv_cap],
+                vec![0.0; model.nv_cap],
+                vec![0.0; model.nv_cap],
             ],
         }
     }

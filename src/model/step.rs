@@ -99,8 +99,20 @@ pub fn step(
         r.ns.elastic += t1 - t0;
         r.ns.summation += t2 - t1;
     }
-    // (b) Reconstruction lands with the cutting part; timed from now on.
-    let t2 = clock.now_ns();
+    // Batches made by topology change, then the vertices they touch.
+    if model.batches.len() > model.static_batches {
+        let t0 = clock.now_ns();
+        r.work.elastic +=
+            kernels::elastic_batches(model, state, ws, model.static_batches..model.batches.len())
+                as u64;
+        let t1 = clock.now_ns();
+        r.ns.elastic += t1 - t0;
+    }
+    if !model.deferred.is_empty() {
+        let t1 = clock.now_ns();
+        r.work.summation += kernels::summation_deferred(model, ws) as u64;
+        r.ns.summation += clock.now_ns() - t1;
+    }
     let t3 = clock.now_ns();
     r.work.update = kernels::update_checked(model, state, ws) as u64;
     let t4 = clock.now_ns();
@@ -110,7 +122,6 @@ pub fn step(
         r.work.collision = tested as u64;
     }
     let t5 = clock.now_ns();
-    r.ns.reconstruction = t3 - t2;
     r.ns.update = t4 - t3;
     r.ns.collision = t5 - t4;
     r
