@@ -11,6 +11,8 @@
 //!   and the invariants every layout must keep.
 //! - [`model`]: the elastic element model and its dynamics, the rigid
 //!   tool, and the step as the paper's five timed phases.
+//! - [`cut`]: cutting and tearing — face connections, vertex release,
+//!   and the amortized two-scan reconstruction under a work budget.
 //!
 //! Data sits apart from the algorithms over it: a [`layout::Layout`] is
 //! plain data built once by [`layout::build`]; later stages (the elastic
@@ -30,6 +32,7 @@
 //! See `docs/` for the design of each part and the figures measured.
 
 pub mod config;
+pub mod cut;
 pub mod layout;
 pub mod model;
 pub mod volume;

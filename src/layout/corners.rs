@@ -11,7 +11,7 @@ use std::sync::OnceLock;
 
 /// Bit `a + 3b + 9c` is set when lattice point `(a, b, c)` in `{0,1,2}³`
 /// (units of half the block) is a corner of the mask's solid.
-pub(super) fn corner_bits(mask: u8) -> u32 {
+pub(crate) fn corner_bits(mask: u8) -> u32 {
     static TABLE: OnceLock<[u32; 256]> = OnceLock::new();
     TABLE.get_or_init(|| {
         let mut t = [0u32; 256];

@@ -25,6 +25,7 @@ mod summary;
 mod validate;
 
 pub use build::{BuildOptions, build, build_voxel_model};
+pub(crate) use corners::corner_bits as corner_bits_of;
 pub use lut::Lut;
 pub use summary::{Summary, VerticesPerElement};
 pub use validate::{Invariants, validate};

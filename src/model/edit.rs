@@ -389,6 +389,28 @@ impl Model {
         self.damp[v] = (-c * self.params.timestep).exp() as f32;
     }
 
+    /// The rotation `(w, x, y, z)` of the element in lane `at`.
+    pub fn lane_rotation(&self, state: &State, at: LaneRef) -> [f32; 4] {
+        let (b, l) = (at.batch as usize, at.lane as usize);
+        [0, 1, 2, 3].map(|c| state.q[(b * 4 + c) * LANES + l])
+    }
+
+    /// The `i`-th vertex offset of the element in lane `at` from its
+    /// block origin, voxels.
+    pub fn lane_offset(&self, at: LaneRef, i: usize) -> [u16; 3] {
+        let b = self.batches[at.batch as usize];
+        let slot = b.slot0 as usize + i;
+        [0, 1, 2].map(|c| self.offset[(slot * 3 + c) * LANES + at.lane as usize])
+    }
+
+    /// True when at least `list` more incidences, 64 batches and
+    /// 1,024 slots fit.
+    pub fn has_room(&self, list: usize) -> bool {
+        self.inc.capacity() - self.inc.len() >= list
+            && self.batch_cap - self.batches.len() >= 64
+            && self.slot_cap - self.slots_used >= 1024
+    }
+
     /// Number of elements a vertex belongs to.
     pub fn vertex_degree(&self, v: usize) -> usize {
         (self.inc_end[v] - self.inc_start[v]) as usize

@@ -1,0 +1,194 @@
+//! The invariants of a cut model, checked from scratch (for tests; this
+//! walks every voxel and lattice point, so it is not for the loop).
+
+use super::Cutter;
+use crate::model::{Model, State};
+
+/// Relative error allowed in the total mass: vertex masses are single
+/// precision, each the sum of its elements' shares.
+pub const MASS_TOLERANCE: f64 = 1e-5;
+
+/// What [`Cutter::check`] found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Check {
+    /// Every tissue voxel is held by an element, and the LUT finds it.
+    pub coverage: bool,
+    /// No voxel is held by two elements.
+    pub no_overlap: bool,
+    /// Σ vertex masses equals the tissue's mass within [`MASS_TOLERANCE`].
+    pub mass: bool,
+    /// Relative error of the total mass.
+    pub mass_error: f64,
+    /// No displacement or velocity is NaN or infinite.
+    pub finite: bool,
+    /// Every element's lane in the model holds it with its vertices.
+    pub lanes: bool,
+    /// At every vertex point, the elements around it have a vertex there;
+    /// elements of one group share it, different groups do not.
+    pub sharing: bool,
+    /// Every released face between tissue voxels lies between level-0
+    /// elements (holds once the queue has drained).
+    pub exposed_level0: bool,
+    /// Face-neighbour elements differ by at most one level (holds once
+    /// the queue has drained).
+    pub gradation: bool,
+}
+
+impl Check {
+    /// The invariants that hold after every cycle.
+    pub fn always(&self) -> bool {
+        self.coverage && self.no_overlap && self.mass && self.finite && self.lanes && self.sharing
+    }
+    /// All of them, for a drained queue.
+    pub fn all(&self) -> bool {
+        self.always() && self.exposed_level0 && self.gradation
+    }
+}
+
+impl Cutter {
+    /// Checks every invariant of the cut model against `model` and
+    /// `state`.
+    pub fn check(&self, model: &Model, state: &State) -> Check {
+        let nvox = self.cells.len();
+        let mut count = vec![0u8; nvox];
+        for e in 0..self.level.len() as u32 {
+            if !self.alive[e as usize] {
+                continue;
+            }
+            let l = self.level[e as usize] as u32;
+            let s = 1u32 << l;
+            let b = self.block[e as usize];
+            for z in 0..s {
+                for y in 0..s {
+                    for x in 0..s {
+                        let p = [(b[0] << l) + x, (b[1] << l) + y, (b[2] << l) + z];
+                        if (0..3).all(|a| p[a] < self.dims[a]) && self.holds(e, p) {
+                            let i = self.voxel_index(p);
+                            count[i] = count[i].saturating_add(1);
+                        }
+                    }
+                }
+            }
+        }
+        let mut coverage = true;
+        let mut no_overlap = true;
+        for i in 0..nvox {
+            let tissue = self.cells[i] != 0;
+            if count[i] > 1 {
+                no_overlap = false;
+            }
+            if tissue && count[i] == 0 || !tissue && count[i] != 0 {
+                coverage = false;
+            }
+        }
+        // The LUT finds each voxel's element.
+        for z in 0..self.dims[2] {
+            for y in 0..self.dims[1] {
+                for x in 0..self.dims[0] {
+                    let p = [x, y, z];
+                    let tissue = self.cells[self.voxel_index(p)] != 0;
+                    if tissue != self.element_at(p).is_some() {
+                        coverage = false;
+                    }
+                }
+            }
+        }
+
+        let nv = model.vertex_count();
+        let total: f64 = (0..nv).map(|v| model.vertex_mass(v) as f64).sum();
+        let mass_error = (total - self.total_mass).abs() / self.total_mass;
+        let finite =
+            (0..nv).all(|v| (0..3).all(|c| state.u[c][v].is_finite() && state.v[c][v].is_finite()));
+
+        let mut lanes = self.element_count() == model.element_count();
+        for e in 0..self.level.len() as u32 {
+            if !self.alive[e as usize] {
+                continue;
+            }
+            let at = self.lane[e as usize];
+            if at.batch == u32::MAX || model.lane_element(at) != e {
+                lanes = false;
+                continue;
+            }
+            let mut mine: Vec<u32> = self.verts(e).to_vec();
+            let mut theirs: Vec<u32> = model.lane_vertices(at).collect();
+            mine.sort_unstable();
+            theirs.sort_unstable();
+            if mine != theirs || mine.windows(2).any(|w| w[0] == w[1]) {
+                lanes = false;
+            }
+            // Each vertex is where the element is.
+            if self
+                .verts(e)
+                .iter()
+                .any(|&v| !self.holds_around(e, self.vlattice[v as usize]))
+            {
+                lanes = false;
+            }
+        }
+
+        let mut sharing = true;
+        for i in 0..self.point.len() {
+            if !self.point[i] {
+                continue;
+            }
+            let p = self.point_of(i);
+            let (el, grp, k) = self.groups_at(p);
+            let mut ids = [u32::MAX; 8];
+            for j in 0..k {
+                match self.vertex_at(el[j], p) {
+                    Some((_, v)) => ids[j] = v,
+                    None => sharing = false,
+                }
+            }
+            for a in 0..k {
+                for b in 0..a {
+                    if (grp[a] == grp[b]) != (ids[a] == ids[b]) {
+                        sharing = false;
+                    }
+                }
+            }
+        }
+
+        let mut exposed_level0 = true;
+        let mut gradation = true;
+        for z in 0..self.dims[2] {
+            for y in 0..self.dims[1] {
+                for x in 0..self.dims[0] {
+                    let p = [x, y, z];
+                    let Some(a) = self.element_at(p) else {
+                        continue;
+                    };
+                    for axis in 0..3 {
+                        let mut q = p;
+                        q[axis] += 1;
+                        if q[axis] >= self.dims[axis] {
+                            continue;
+                        }
+                        let Some(b) = self.element_at(q) else {
+                            continue;
+                        };
+                        let (la, lb) = (self.level[a as usize], self.level[b as usize]);
+                        if self.is_released(p, axis) && (la != 0 || lb != 0) {
+                            exposed_level0 = false;
+                        }
+                        if a != b && la.abs_diff(lb) > 1 {
+                            gradation = false;
+                        }
+                    }
+                }
+            }
+        }
+        Check {
+            coverage,
+            no_overlap,
+            mass: mass_error <= MASS_TOLERANCE,
+            mass_error,
+            finite,
+            lanes,
+            sharing,
+            exposed_level0,
+            gradation,
+        }
+    }
+}

@@ -1,0 +1,447 @@
+//! Cutting and tearing (paper §1.1, §3.1–3.3, in 3D): face connections
+//! between elements, released by tearing or by a scalpel's blade; vertices
+//! split where their elements fall apart; and the amortized two-scan
+//! reconstruction that refines the large elements a cut exposes, under a
+//! work budget per tick.
+//!
+//! **Connections.** Two face-adjacent tissue voxels are joined through
+//! their shared voxel face; a [`Cutter`] keeps one *released* bit per
+//! voxel face. The connection between two elements is the set of voxel
+//! faces between them, so "deconstruction is performed only by
+//! administrating element connections": nothing else is ever cut. A face
+//! inside a large element may be released too (a blade passing through
+//! it); it takes effect once reconstruction has refined the element down
+//! to the voxels on either side.
+//!
+//! **Vertex release.** At a lattice point, the tissue voxels around it are
+//! grouped by their unreleased faces through the point (and by belonging
+//! to one element); each group of elements gets its own copy of the
+//! vertex there, with the mass of its elements' shares, the same
+//! displacement and the same velocity.
+//!
+//! **Reconstruction.** One update cycle per tick, over a queue ordered by
+//! level: phase 1, in increasing level, makes an element's temporary
+//! midpoints and the children (octants, one level down) that the Fig. 7
+//! conditions ask for; phase 2 removes the midpoints no child uses and
+//! rebuilds the parent over the octants left. See `docs/cutting.md`.
+//!
+//! **Contract.** [`Cutter::tick`] allocates nothing: every buffer is
+//! reserved by [`Cutter::new`] from the scene's capacity. When the room
+//! runs out it counts a [`CapacityEvent`], stops refining and cutting, and
+//! the model keeps running.
+
+mod check;
+mod refine;
+mod separate;
+mod topo;
+
+use crate::config::{Anchor, Material};
+use crate::layout::Layout;
+use crate::model::{Full, LaneRef, Model, PhaseClock, State, StepReport, Tool, Workspace};
+
+pub use check::Check;
+
+/// What the tool does besides pushing tissue out of itself.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ToolMode {
+    /// Pushes only.
+    #[default]
+    Push,
+    /// Pushes, and its axis (the capsule's segment, or the sphere's
+    /// centre) is a cutting edge: every connection whose dual edge the
+    /// edge's path between two ticks crosses is released.
+    Blade,
+    /// Holds the vertices inside it when the mode starts and carries them
+    /// with its pose (it pulls).
+    Grasp,
+}
+
+/// Work allowed per tick for reconstruction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    /// Element operations (an element checked or rebuilt, a child made).
+    pub ops: u32,
+    /// Time on the tick's clock, ns, when given.
+    pub ns: Option<u64>,
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Self { ops: 64, ns: None }
+    }
+}
+
+/// The room that ran out, and where.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CapacityEvent {
+    /// The tick it happened on (counted by the cutter).
+    pub tick: u64,
+    pub full: Full,
+}
+
+/// What one tick's separation and reconstruction did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CutReport {
+    /// Voxel faces released this tick (tearing + blade).
+    pub released: u32,
+    /// Of those, by tearing.
+    pub torn: u32,
+    /// Vertex copies made this tick by vertex release.
+    pub splits: u32,
+    /// Reconstruction operations done this tick.
+    pub ops: u32,
+    /// Children made this tick.
+    pub children: u32,
+    /// Elements waiting in the queue after the tick.
+    pub queued: u32,
+    /// Level-0 lanes screened for tearing.
+    pub screened: u32,
+    /// Set when room ran out this tick.
+    pub full: Option<Full>,
+}
+
+/// Totals since the start.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CutTotals {
+    pub ticks: u64,
+    /// Voxel faces released (each a piece of a connection).
+    pub separations: u64,
+    pub torn: u64,
+    /// Vertex copies made by vertex release.
+    pub splits: u64,
+    /// Reconstruction operations.
+    pub ops: u64,
+    /// Children made.
+    pub children: u64,
+    /// Elements removed because all their octants became children.
+    pub retired: u64,
+    /// Times room ran out.
+    pub capacity_events: u64,
+    /// The first time it did.
+    pub first_full: Option<CapacityEvent>,
+    /// The most operations one tick did.
+    pub max_tick_ops: u32,
+}
+
+/// Tunables of cutting, from the scene's `cutting` key.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CutParams {
+    /// Reconstruction budget per tick.
+    pub budget: Budget,
+    /// Ticks over which every level-0 element is screened once for
+    /// tearing (a round robin over the batches).
+    pub tear_sweep: u32,
+    /// Whether connections tear at all.
+    pub tearing: bool,
+}
+
+impl Default for CutParams {
+    fn default() -> Self {
+        Self {
+            budget: Budget::default(),
+            tear_sweep: 4,
+            tearing: true,
+        }
+    }
+}
+
+/// Free room below which the cutter stops (one operation's worst case,
+/// with a margin).
+const HEADROOM_VERTICES: usize = 256;
+const HEADROOM_LIST: usize = 4096;
+
+/// The topology of a model under cutting, and its work queues. Built once
+/// from the layout the model was built from.
+#[derive(Debug, Clone)]
+pub struct Cutter {
+    pub(crate) params: CutParams,
+    pub(crate) dims: [u32; 3],
+    pub(crate) lattice: [u32; 3],
+    pub(crate) voxel_size: f64,
+    pub(crate) max_level: u8,
+    /// Per voxel: material + 1, 0 for no tissue.
+    pub(crate) cells: Vec<u8>,
+    /// Per voxel: bit `a` set when the face towards `+a` is released.
+    pub(crate) released: Vec<u8>,
+    /// Per lattice point: a vertex point (a corner of some element).
+    pub(crate) point: Vec<bool>,
+    /// Per lattice point: a corner of a released face.
+    pub(crate) rel_point: Vec<bool>,
+    /// Block → element, one layer per level.
+    pub(crate) lut: crate::layout::Lut,
+    pub(crate) materials: Vec<Material>,
+    pub(crate) anchors: Vec<Anchor>,
+    // Elements.
+    pub(crate) level: Vec<u8>,
+    pub(crate) mask: Vec<u8>,
+    pub(crate) block: Vec<[u32; 3]>,
+    pub(crate) material: Vec<u8>,
+    pub(crate) mass: Vec<f64>,
+    pub(crate) alive: Vec<bool>,
+    pub(crate) lane: Vec<LaneRef>,
+    /// Element `e`'s vertices: `vpool[vstart[e]..vstart[e] + vlen[e]]`,
+    /// room up to `vroom[e]` entries.
+    pub(crate) vstart: Vec<u32>,
+    pub(crate) vlen: Vec<u32>,
+    pub(crate) vroom: Vec<u32>,
+    pub(crate) vpool: Vec<u32>,
+    // Vertices (model indices).
+    pub(crate) vlattice: Vec<[u32; 3]>,
+    pub(crate) fixed: Vec<bool>,
+    // Queues and scratch.
+    pub(crate) queue: refine::Queue,
+    pub(crate) dirty: Vec<u32>,
+    pub(crate) is_dirty: Vec<bool>,
+    pub(crate) touched_points: Vec<u32>,
+    pub(crate) point_stamp: Vec<u32>,
+    pub(crate) stamp: u32,
+    pub(crate) momentum: topo::MomentumLedger,
+    pub(crate) scratch: refine::Scratch,
+    pub(crate) sweep_batch: usize,
+    pub(crate) blade_prev: Option<([f32; 3], [f32; 3])>,
+    pub(crate) grasp: Grasp,
+    pub(crate) totals: CutTotals,
+    pub(crate) stopped: bool,
+    pub(crate) total_mass: f64,
+}
+
+/// Vertices held by a grasping tool, with their offsets in its frame.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Grasp {
+    pub active: bool,
+    pub held: Vec<(u32, [f32; 3])>,
+}
+
+/// Vertices a grasp may hold.
+const GRASP_CAPACITY: usize = 4096;
+
+impl Cutter {
+    /// The cutter of `model`, which was built from `layout` with
+    /// `materials`; `anchors` fix vertices made later where they hold.
+    pub fn new(
+        layout: &Layout,
+        model: &Model,
+        materials: &[Material],
+        anchors: &[Anchor],
+        params: CutParams,
+    ) -> Self {
+        topo::build(layout, model, materials, anchors, params)
+    }
+
+    /// The tunables in force.
+    pub fn params(&self) -> &CutParams {
+        &self.params
+    }
+
+    /// Changes the tunables.
+    pub fn set_params(&mut self, params: CutParams) {
+        self.params = params;
+    }
+
+    /// Totals since the start.
+    pub fn totals(&self) -> &CutTotals {
+        &self.totals
+    }
+
+    /// Elements waiting for reconstruction.
+    pub fn queue_len(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// Elements waiting for reconstruction, per level (index = level).
+    pub fn queue_by_level(&self) -> impl Iterator<Item = usize> + '_ {
+        self.queue.by_level()
+    }
+
+    /// Elements now (alive).
+    pub fn element_count(&self) -> usize {
+        self.alive.iter().filter(|&&a| a).count()
+    }
+
+    /// Level of element `e` (meaningful while it is alive).
+    pub fn level(&self, e: u32) -> u8 {
+        self.level[e as usize]
+    }
+
+    /// True when the cutter has stopped for want of room.
+    pub fn stopped(&self) -> bool {
+        self.stopped
+    }
+
+    /// Total mass of the tissue at the start, kg.
+    pub fn total_mass(&self) -> f64 {
+        self.total_mass
+    }
+
+    /// True when the voxel face between `p` and `p + e_axis` is released.
+    pub fn is_released(&self, p: [u32; 3], axis: usize) -> bool {
+        self.released[self.voxel_index(p)] & (1 << axis) != 0
+    }
+
+    /// One tick: the model step ([`crate::model::step`]), the tool's mode
+    /// (grasp), then phase (b): separation (tearing, the blade) with
+    /// vertex release, and one reconstruction cycle within the budget,
+    /// timed as the reconstruction phase. Allocates nothing.
+    pub fn tick(
+        &mut self,
+        model: &mut Model,
+        state: &mut State,
+        ws: &mut Workspace,
+        tool: Option<(&Tool, ToolMode)>,
+        clock: &mut impl PhaseClock,
+    ) -> (StepReport, CutReport) {
+        let push = tool.filter(|(_, m)| *m != ToolMode::Grasp).map(|(t, _)| t);
+        let mut r = crate::model::step(model, state, ws, push, clock);
+        let t0 = clock.now_ns();
+        match tool {
+            Some((t, ToolMode::Grasp)) => r.feedback = self.hold(model, state, ws, t),
+            _ => self.grasp.active = false,
+        }
+        let mut c = self.separate(model, state, ws, tool, clock);
+        self.reconstruct(model, state, clock, t0, &mut c);
+        r.ns.reconstruction = clock.now_ns() - t0;
+        r.work.reconstruction = c.ops as u64;
+        self.totals.ticks += 1;
+        self.totals.ops += c.ops as u64;
+        self.totals.max_tick_ops = self.totals.max_tick_ops.max(c.ops);
+        (r, c)
+    }
+
+    /// Separation and reconstruction alone (phase (b)), on the forces of
+    /// the last step in `ws`: for tests that look at what they change.
+    pub fn cut_and_refine(
+        &mut self,
+        model: &mut Model,
+        state: &mut State,
+        ws: &Workspace,
+        tool: Option<(&Tool, ToolMode)>,
+        clock: &mut impl PhaseClock,
+    ) -> CutReport {
+        let t0 = clock.now_ns();
+        let mut c = self.separate(model, state, ws, tool, clock);
+        self.reconstruct(model, state, clock, t0, &mut c);
+        self.totals.ticks += 1;
+        self.totals.ops += c.ops as u64;
+        self.totals.max_tick_ops = self.totals.max_tick_ops.max(c.ops);
+        c
+    }
+
+    /// Records that `full` ran out and stops.
+    pub(crate) fn out_of_room(&mut self, full: Full, c: &mut CutReport) {
+        c.full = Some(full);
+        self.totals.capacity_events += 1;
+        if self.totals.first_full.is_none() {
+            self.totals.first_full = Some(CapacityEvent {
+                tick: self.totals.ticks,
+                full,
+            });
+        }
+        self.stopped = true;
+    }
+
+    /// Whether one more operation surely fits; records the event if not.
+    pub(crate) fn room_for_one(&mut self, model: &Model, c: &mut CutReport) -> bool {
+        if self.stopped {
+            return false;
+        }
+        let full = if model.vertex_capacity() - model.vertex_count() < HEADROOM_VERTICES {
+            Some(Full::Vertices)
+        } else if !model.has_room(HEADROOM_LIST) {
+            Some(Full::Elements)
+        } else if self.vpool.capacity() - self.vpool.len() < HEADROOM_LIST
+            || self.level.capacity() - self.level.len() < 16
+        {
+            Some(Full::Elements)
+        } else {
+            None
+        };
+        match full {
+            Some(f) => {
+                self.out_of_room(f, c);
+                false
+            }
+            None => true,
+        }
+    }
+
+    /// Grasp: on the first tick of the mode, the free vertices inside the
+    /// tool are held; every tick they are carried with its pose. The
+    /// feedback is the elastic force on them.
+    fn hold(
+        &mut self,
+        model: &Model,
+        state: &mut State,
+        ws: &Workspace,
+        tool: &Tool,
+    ) -> crate::model::Feedback {
+        let rot = |q: [f32; 4], v: [f32; 3]| {
+            let [w, x, y, z] = q;
+            let t = [
+                2.0 * (y * v[2] - z * v[1]),
+                2.0 * (z * v[0] - x * v[2]),
+                2.0 * (x * v[1] - y * v[0]),
+            ];
+            [
+                v[0] + w * t[0] + (y * t[2] - z * t[1]),
+                v[1] + w * t[1] + (z * t[0] - x * t[2]),
+                v[2] + w * t[2] + (x * t[1] - y * t[0]),
+            ]
+        };
+        let q = tool.orientation;
+        let qc = [q[0], -q[1], -q[2], -q[3]];
+        if !self.grasp.active {
+            self.grasp.active = true;
+            self.grasp.held.clear();
+            let r2 = tool.shape.radius().powi(2);
+            let (a, b) = tool.segment();
+            for v in 0..model.vertex_count() {
+                if model.is_fixed(v) || self.grasp.held.len() >= GRASP_CAPACITY {
+                    continue;
+                }
+                let x = state.position(model, v);
+                if separate::dist2_to_segment(x, a, b) < r2 {
+                    let d = [0, 1, 2].map(|k| x[k] - tool.position[k]);
+                    self.grasp.held.push((v as u32, rot(qc, d)));
+                }
+            }
+        }
+        let dt = model.params().timestep as f32;
+        let mut fb = crate::model::Feedback::default();
+        let f = ws.force();
+        for &(v, off) in &self.grasp.held {
+            let v = v as usize;
+            let d = rot(q, off);
+            let rest = model.rest_position(v);
+            for k in 0..3 {
+                let u = tool.position[k] + d[k] - rest[k];
+                state.v[k][v] = (u - state.u[k][v]) / dt;
+                state.u[k][v] = u;
+                fb.force[k] += f[k][v] as f64;
+            }
+            fb.contacts += 1;
+        }
+        fb
+    }
+
+    pub(crate) fn voxel_index(&self, p: [u32; 3]) -> usize {
+        let [x, y, _] = self.dims;
+        p[0] as usize + x as usize * (p[1] as usize + y as usize * p[2] as usize)
+    }
+
+    pub(crate) fn point_index(&self, p: [u32; 3]) -> usize {
+        let [x, y, _] = self.lattice;
+        p[0] as usize + x as usize * (p[1] as usize + y as usize * p[2] as usize)
+    }
+
+    pub(crate) fn point_of(&self, i: usize) -> [u32; 3] {
+        let [x, y, _] = self.lattice;
+        let (x, y) = (x as usize, y as usize);
+        [(i % x) as u32, ((i / x) % y) as u32, (i / (x * y)) as u32]
+    }
+
+    /// Tissue at voxel `p` (inside the grid).
+    pub(crate) fn occupied(&self, p: [i64; 3]) -> bool {
+        (0..3).all(|a| p[a] >= 0 && p[a] < self.dims[a] as i64)
+            && self.cells[self.voxel_index(p.map(|x| x as u32))] != 0
+    }
+}

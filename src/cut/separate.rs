@@ -1,0 +1,328 @@
+//! Separation: tearing (paper §3.2: a connection is released when the
+//! force across it exceeds the separation threshold) and the scalpel's
+//! blade, then vertex release at every corner of a released face.
+//!
+//! **Tearing.** Across the voxel face between level-0 elements `A`
+//! (below, along axis `n`) and `B` (above), the tension is
+//! `T = ½ Σ (f_B − f_A) · n` over the face's four vertices, with `f_X`
+//! the restoring force element `X` puts on the vertex in phase (a): the
+//! two sides pulling the face apart. The face is released when `T`
+//! exceeds the smaller separation threshold of the two materials.
+//! Elements are screened in a round robin over the batches (every
+//! level-0 element once per `tear_sweep` ticks): a face can only carry
+//! `T > t` if one side pulls a vertex with more than `t / 4`, so the
+//! screen misses nothing. Tearing acts between level-0 elements; larger
+//! elements at a crack are refined first, so the crack spreads inward one
+//! level per cycle.
+//!
+//! **Blade.** The cutting edge is the tool's segment (a capsule's axis).
+//! Between two ticks it sweeps the quadrilateral of its old and new
+//! segments; every connection whose dual edge (the segment between the
+//! two voxels' deformed centres) crosses that surface is released, so a
+//! fast stroke cuts without gaps.
+
+#![allow(clippy::needless_range_loop)]
+
+use super::{CutReport, Cutter, ToolMode};
+use crate::model::{LaneRef, Model, PhaseClock, State, Tool, Workspace};
+
+/// Squared distance from `x` to the segment `[a, b]`.
+pub(crate) fn dist2_to_segment(x: [f32; 3], a: [f32; 3], b: [f32; 3]) -> f32 {
+    let ab = [0, 1, 2].map(|k| b[k] - a[k]);
+    let ax = [0, 1, 2].map(|k| x[k] - a[k]);
+    let l2: f32 = ab.iter().map(|v| v * v).sum();
+    let t = if l2 > 0.0 {
+        ((0..3).map(|k| ab[k] * ax[k]).sum::<f32>() / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (0..3).map(|k| (ax[k] - t * ab[k]).powi(2)).sum()
+}
+
+/// True when segment `[p, q]` crosses triangle `(a, b, c)`
+/// (Möller–Trumbore, in double precision).
+fn segment_hits_triangle(p: [f64; 3], q: [f64; 3], a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> bool {
+    let sub = |x: [f64; 3], y: [f64; 3]| [x[0] - y[0], x[1] - y[1], x[2] - y[2]];
+    let cross = |x: [f64; 3], y: [f64; 3]| {
+        [
+            x[1] * y[2] - x[2] * y[1],
+            x[2] * y[0] - x[0] * y[2],
+            x[0] * y[1] - x[1] * y[0],
+        ]
+    };
+    let dot = |x: [f64; 3], y: [f64; 3]| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+    let d = sub(q, p);
+    let (e1, e2) = (sub(b, a), sub(c, a));
+    let h = cross(d, e2);
+    let det = dot(e1, h);
+    if det.abs() < 1e-30 {
+        return false;
+    }
+    let f = 1.0 / det;
+    let s = sub(p, a);
+    let u = f * dot(s, h);
+    if !(0.0..=1.0).contains(&u) {
+        return false;
+    }
+    let qv = cross(s, e1);
+    let v = f * dot(d, qv);
+    if v < 0.0 || u + v > 1.0 {
+        return false;
+    }
+    let t = f * dot(e2, qv);
+    (0.0..=1.0).contains(&t)
+}
+
+impl Cutter {
+    /// Tearing and the blade, then vertex release where faces were
+    /// released.
+    pub(crate) fn separate(
+        &mut self,
+        model: &mut Model,
+        state: &mut State,
+        ws: &Workspace,
+        tool: Option<(&Tool, ToolMode)>,
+        _clock: &mut impl PhaseClock,
+    ) -> CutReport {
+        let mut c = CutReport::default();
+        self.touched_points.clear();
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.point_stamp.fill(0);
+            self.stamp = 1;
+        }
+        let blade = tool.filter(|(_, m)| *m == ToolMode::Blade).map(|(t, _)| t);
+        if blade.is_none() {
+            self.blade_prev = None;
+        }
+        if !self.room_for_one(model, &mut c) {
+            c.queued = self.queue.len() as u32;
+            return c;
+        }
+        if self.params.tearing {
+            self.tear(model, ws, &mut c);
+        }
+        if let Some(t) = blade {
+            self.blade(model, state, t, &mut c);
+        }
+        if !self.touched_points.is_empty() {
+            self.momentum.begin();
+            for k in 0..self.touched_points.len() {
+                let p = self.point_of(self.touched_points[k] as usize);
+                match self.resolve_point(model, state, p, None) {
+                    Ok(n) => c.splits += n,
+                    Err(full) => {
+                        self.out_of_room(full, &mut c);
+                        break;
+                    }
+                }
+                // Coarse elements at the new surface wait to be refined.
+                let (el, _, n) = self.groups_at(p);
+                for &e in &el[..n] {
+                    self.queue.push(e, self.level[e as usize]);
+                }
+            }
+            if let Err(full) = self.commit(model, state) {
+                self.out_of_room(full, &mut c);
+            }
+        }
+        self.totals.separations += c.released as u64;
+        self.totals.torn += c.torn as u64;
+        self.totals.splits += c.splits as u64;
+        c
+    }
+
+    /// Releases the face between voxel `p` and `p + e_axis`.
+    pub(crate) fn release(&mut self, p: [u32; 3], axis: usize, c: &mut CutReport) {
+        let i = self.voxel_index(p);
+        if self.released[i] & (1 << axis) != 0 {
+            return;
+        }
+        self.released[i] |= 1 << axis;
+        c.released += 1;
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for k in 0..4u32 {
+            let mut q = p;
+            q[axis] += 1;
+            q[u] += k & 1;
+            q[v] += k >> 1;
+            let pi = self.point_index(q);
+            self.rel_point[pi] = true;
+            if self.point_stamp[pi] != self.stamp {
+                self.point_stamp[pi] = self.stamp;
+                if self.touched_points.len() < self.touched_points.capacity() {
+                    self.touched_points.push(pi as u32);
+                }
+            }
+        }
+    }
+
+    /// Forces of a level-0 element on its corners, by corner index
+    /// `x + 2y + 4z`.
+    fn corner_forces(&self, model: &Model, ws: &Workspace, at: LaneRef) -> [[f32; 3]; 8] {
+        let mut f = [[0f32; 3]; 8];
+        for i in 0..8 {
+            let o = model.lane_offset(at, i);
+            let k = (o[0] + 2 * o[1] + 4 * o[2]) as usize & 7;
+            f[k] = model.lane_force(ws, at, i);
+        }
+        f
+    }
+
+    /// One share of the tearing screen.
+    fn tear(&mut self, model: &Model, ws: &Workspace, c: &mut CutReport) {
+        let nb = model.batch_count();
+        if nb == 0 {
+            return;
+        }
+        let per_tick = nb.div_ceil(self.params.tear_sweep.max(1) as usize);
+        for _ in 0..per_tick {
+            let b = self.sweep_batch % nb;
+            self.sweep_batch = (b + 1) % nb;
+            for lane in 0..crate::model::LANES as u8 {
+                let at = LaneRef {
+                    batch: b as u32,
+                    lane,
+                };
+                let e = model.lane_element(at);
+                if e == u32::MAX
+                    || self.level[e as usize] != 0
+                    || model.lane_vertices(at).count() != 8
+                {
+                    continue;
+                }
+                c.screened += 1;
+                let thr_a =
+                    self.materials[self.material[e as usize] as usize].separation_threshold as f32;
+                let fa = self.corner_forces(model, ws, at);
+                let peak = fa
+                    .iter()
+                    .map(|f| f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+                    .fold(0f32, f32::max);
+                if peak < (thr_a / 4.0).powi(2) {
+                    continue;
+                }
+                let p = self.block[e as usize];
+                for axis in 0..3 {
+                    for up in [false, true] {
+                        let mut q = p.map(|x| x as i64);
+                        q[axis] += if up { 1 } else { -1 };
+                        if !self.occupied(q) {
+                            continue;
+                        }
+                        let q = q.map(|x| x as u32);
+                        let lo = if up { p } else { q };
+                        if self.released[self.voxel_index(lo)] & (1 << axis) != 0 {
+                            continue;
+                        }
+                        let Some(n) = self.element_at(q) else {
+                            continue;
+                        };
+                        if self.level[n as usize] != 0 {
+                            continue;
+                        }
+                        let fb = self.corner_forces(model, ws, self.lane[n as usize]);
+                        let (f_lo, f_hi) = if up { (&fa, &fb) } else { (&fb, &fa) };
+                        let bit = 1usize << axis;
+                        let mut t = 0f32;
+                        for k in 0..8usize {
+                            if k & bit == 0 {
+                                // Corner k of the upper voxel is corner
+                                // k | bit of the lower one.
+                                t += 0.5 * (f_hi[k][axis] - f_lo[k | bit][axis]);
+                            }
+                        }
+                        let thr_b = self.materials[self.material[n as usize] as usize]
+                            .separation_threshold as f32;
+                        if t > thr_a.min(thr_b) {
+                            self.release(lo, axis, c);
+                            c.torn += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Deformed centre of voxel `p`: the mean of its element's vertices
+    /// for a level-0 element; for a larger one the rest centre moved by
+    /// the element's mean displacement.
+    fn centre(&self, model: &Model, state: &State, p: [u32; 3]) -> [f64; 3] {
+        let h = self.voxel_size;
+        let rest = p.map(|x| (x as f64 + 0.5) * h);
+        let Some(e) = self.element_at(p) else {
+            return rest;
+        };
+        let vs = self.verts(e);
+        let n = vs.len() as f64;
+        let mut mean_u = [0f64; 3];
+        for &v in vs {
+            for k in 0..3 {
+                mean_u[k] += state.u[k][v as usize] as f64 / n;
+            }
+        }
+        let _ = model;
+        [0, 1, 2].map(|k| rest[k] + mean_u[k])
+    }
+
+    /// Releases the connections the blade's edge crossed since last tick.
+    fn blade(&mut self, model: &Model, state: &State, tool: &Tool, c: &mut CutReport) {
+        let (a1, b1) = tool.segment();
+        let Some((a0, b0)) = self.blade_prev.replace((a1, b1)) else {
+            return;
+        };
+        let pts = [a0, b0, a1, b1];
+        let lo = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
+        let hi = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+        // Where the crossed voxels rest: the box moved back by each
+        // tile's displacements, within the tile.
+        let mut qlo = [f32::INFINITY; 3];
+        let mut qhi = [f32::NEG_INFINITY; 3];
+        for (t, &(rlo, rhi)) in model.tile_rest.iter().enumerate() {
+            let [umin, umax] = state.tile_u[t];
+            let l = [0, 1, 2].map(|k| (lo[k] - umax[k]).max(rlo[k]));
+            let h = [0, 1, 2].map(|k| (hi[k] - umin[k]).min(rhi[k]));
+            if (0..3).all(|k| l[k] <= h[k]) {
+                for k in 0..3 {
+                    qlo[k] = qlo[k].min(l[k]);
+                    qhi[k] = qhi[k].max(h[k]);
+                }
+            }
+        }
+        if (0..3).any(|k| qlo[k] > qhi[k]) {
+            return;
+        }
+        let h = self.voxel_size as f32;
+        let v0 = [0, 1, 2].map(|k| ((qlo[k] / h).floor() as i64 - 1).max(0) as u32);
+        let v1 = [0, 1, 2]
+            .map(|k| ((qhi[k] / h).ceil() as i64 + 1).clamp(0, self.dims[k] as i64) as u32);
+        let f = |p: [f32; 3]| p.map(|x| x as f64);
+        let (a0, b0, a1, b1) = (f(a0), f(b0), f(a1), f(b1));
+        for z in v0[2]..v1[2] {
+            for y in v0[1]..v1[1] {
+                for x in v0[0]..v1[0] {
+                    let p = [x, y, z];
+                    if self.cells[self.voxel_index(p)] == 0 {
+                        continue;
+                    }
+                    let cp = self.centre(model, state, p);
+                    for axis in 0..3 {
+                        let mut q = p.map(|x| x as i64);
+                        q[axis] += 1;
+                        if !self.occupied(q)
+                            || self.released[self.voxel_index(p)] & (1 << axis) != 0
+                        {
+                            continue;
+                        }
+                        let cq = self.centre(model, state, q.map(|x| x as u32));
+                        if segment_hits_triangle(cp, cq, a0, b0, b1)
+                            || segment_hits_triangle(cp, cq, a0, b1, a1)
+                        {
+                            self.release(p, axis, c);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,275 @@
+//! Cutting and tearing: the invariants after every cycle, the queue
+//! draining to a level-0 surface with gradation, mass and momentum.
+
+use grm::config::{Anchor, Capacity, Material};
+use grm::cut::{Budget, CutParams, Cutter, ToolMode};
+use grm::layout::{self, BuildOptions};
+use grm::model::{Mode, Model, Params, State, Tool, ToolShape, WallClock, Workspace};
+use grm::volume::VoxelGrid;
+
+const H: f64 = 1e-3;
+
+fn material(threshold: f64) -> Material {
+    Material {
+        stiffness: 500.0,
+        damping: 5.0,
+        density: 1000.0,
+        separation_threshold: threshold,
+    }
+}
+
+struct Sim {
+    model: Model,
+    state: State,
+    ws: Workspace,
+    cutter: Cutter,
+}
+
+fn sim(
+    grid: &VoxelGrid,
+    anchors: Vec<Anchor>,
+    mat: Material,
+    gravity: [f64; 3],
+    cut: CutParams,
+) -> Sim {
+    let opts = BuildOptions {
+        max_level: grm::config::deepest_level(grid.dims()),
+        densities: vec![mat.density],
+        anchors: anchors.clone(),
+        capacity: Capacity {
+            elements: 3.0,
+            vertices: 3.0,
+        },
+    };
+    let l = layout::build(grid, &opts);
+    let params = Params {
+        mode: Mode::Bounded { alpha: 1.0 },
+        gravity,
+        timestep: 1e-3,
+        rotation_iterations: 2,
+    };
+    let model = Model::new(&l, &[mat], params).unwrap();
+    let state = State::new(&model);
+    let ws = Workspace::new(&model);
+    let cutter = Cutter::new(&l, &model, &[mat], &anchors, cut);
+    Sim {
+        model,
+        state,
+        ws,
+        cutter,
+    }
+}
+
+fn blade() -> ToolShape {
+    ToolShape::Capsule {
+        radius: 0.1e-3,
+        half_length: 30e-3,
+    }
+}
+
+/// A blade along y, at height `z` and x = `x` (metres).
+fn blade_at(x: f32, z: f32, c: f32) -> Tool {
+    // Capsule axis is local z; rotate 90° about x so it lies along y.
+    let s = std::f32::consts::FRAC_1_SQRT_2;
+    Tool {
+        shape: blade(),
+        position: [x, c, z],
+        orientation: [s, s, 0.0, 0.0],
+    }
+}
+
+#[test]
+fn a_blade_stroke_cuts_a_cube_and_the_queue_drains_to_a_level0_surface() {
+    let grid = VoxelGrid::full([16, 16, 16], H);
+    let mut s = sim(
+        &grid,
+        vec![Anchor::HalfSpace {
+            point: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+        }],
+        material(1e9),
+        [0.0; 3],
+        CutParams {
+            budget: Budget { ops: 16, ns: None },
+            tear_sweep: 4,
+            tearing: false,
+        },
+    );
+    let start = s.cutter.element_count();
+    assert!(s.cutter.check(&s.model, &s.state).all());
+    let mut clock = WallClock::default();
+    // Down through the middle plane x = 8.5 voxels, from above to z = 6.
+    let steps = 200;
+    for i in 0..=steps + 200 {
+        let t = (i.min(steps) as f32) / steps as f32;
+        let z = (18.0 - 12.0 * t) * 1e-3;
+        let tool = blade_at(9e-3, z, 8e-3);
+        let (_, c) = s.cutter.tick(
+            &mut s.model,
+            &mut s.state,
+            &mut s.ws,
+            Some((&tool, ToolMode::Blade)),
+            &mut clock,
+        );
+        assert!(c.ops <= 16);
+        let k = s.cutter.check(&s.model, &s.state);
+        assert!(k.always(), "tick {i}: {k:?}");
+    }
+    let totals = *s.cutter.totals();
+    eprintln!(
+        "{totals:?} elements {start} -> {}",
+        s.cutter.element_count()
+    );
+    assert!(totals.separations > 100, "{totals:?}");
+    assert!(totals.splits > 0);
+    assert_eq!(s.cutter.queue_len(), 0);
+    let k = s.cutter.check(&s.model, &s.state);
+    assert!(k.all(), "{k:?}");
+    assert!(s.cutter.element_count() > start);
+}
+
+/// A small deterministic generator (xorshift), so failures replay.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn f(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn range(&mut self, a: u32, b: u32) -> u32 {
+        a + (self.next() % (b - a) as u64) as u32
+    }
+}
+
+fn random_volume(r: &mut Rng) -> VoxelGrid {
+    let dims = [r.range(6, 15), r.range(6, 15), r.range(6, 15)];
+    let mut g = VoxelGrid::new(dims, H);
+    // A few random boxes.
+    for b in 0..r.range(1, 4) {
+        let mut lo = dims.map(|d| (r.f() * d as f32 * 0.5) as u32);
+        if b == 0 {
+            lo[0] = 0; // held by the anchor at x = 0
+        }
+        let hi = [0, 1, 2].map(|a| (lo[a] + 3 + (r.f() * dims[a] as f32) as u32).min(dims[a]));
+        for z in lo[2]..hi[2] {
+            for y in lo[1]..hi[1] {
+                for x in lo[0]..hi[0] {
+                    g.set([x, y, z], 1);
+                }
+            }
+        }
+    }
+    g
+}
+
+fn momentum(m: &Model, s: &State) -> [f64; 3] {
+    s.momentum(m)
+}
+
+#[test]
+fn random_volumes_torn_and_cut_keep_every_invariant_after_every_cycle() {
+    let mut r = Rng(0x9e37_79b9_7f4a_7c15);
+    let (mut cut, mut torn, mut splits) = (0, 0, 0);
+    for case in 0..8 {
+        let grid = random_volume(&mut r);
+        let d = grid.dims();
+        // Held at x = 0; pulled by gravity along -z and a blade stroke in
+        // a random direction through the middle; low thresholds so it
+        // tears too.
+        let mut s = sim(
+            &grid,
+            vec![Anchor::HalfSpace {
+                point: [0.5, 0.0, 0.0],
+                normal: [1.0, 0.0, 0.0],
+            }],
+            material(2e-5 * (1.0 + 3.0 * r.f() as f64)),
+            [0.0, 0.0, -5.0],
+            CutParams {
+                budget: Budget {
+                    ops: r.range(2, 12),
+                    ns: None,
+                },
+                tear_sweep: r.range(1, 5),
+                tearing: true,
+            },
+        );
+        let mut clock = WallClock::default();
+        let centre = d.map(|x| x as f32 * 0.5e-3);
+        let ang = r.f() * std::f32::consts::PI;
+        let ticks = 300;
+        for i in 0..ticks {
+            let t = i as f32 / 100.0;
+            // The blade: a capsule turned about z by `ang` then laid
+            // horizontal, sweeping down through the volume.
+            let (s2, c2) = ((ang * 0.5).sin(), (ang * 0.5).cos());
+            let f = std::f32::consts::FRAC_1_SQRT_2;
+            // q = rot_z(ang) * rot_x(90°)
+            let q = [c2 * f, c2 * f, s2 * f, s2 * f];
+            let tool = Tool {
+                shape: blade(),
+                position: [
+                    centre[0],
+                    centre[1],
+                    (d[2] as f32 + 2.0 - t * (d[2] as f32)) * 1e-3,
+                ],
+                orientation: q,
+            };
+            let cutting = i < 200;
+            grm::model::step(&s.model, &mut s.state, &mut s.ws, None, &mut clock);
+            let before = momentum(&s.model, &s.state);
+            let scale: f64 = (0..s.model.vertex_count())
+                .map(|v| {
+                    s.model.vertex_mass(v) as f64
+                        * (0..3).map(|c| (s.state.v[c][v] as f64).abs()).sum::<f64>()
+                })
+                .sum::<f64>()
+                .max(1e-12);
+            let c = s.cutter.cut_and_refine(
+                &mut s.model,
+                &mut s.state,
+                &s.ws,
+                cutting.then_some((&tool, ToolMode::Blade)),
+                &mut clock,
+            );
+            assert!(c.ops <= s.cutter.params().budget.ops);
+            let after = momentum(&s.model, &s.state);
+            for k in 0..3 {
+                assert!(
+                    (after[k] - before[k]).abs() <= 1e-5 * scale,
+                    "case {case} tick {i}: momentum {before:?} -> {after:?}"
+                );
+            }
+            let k = s.cutter.check(&s.model, &s.state);
+            assert!(k.always(), "case {case} tick {i}: {k:?}");
+        }
+        // Drain without the tool or tearing.
+        let mut p = *s.cutter.params();
+        p.tearing = false;
+        s.cutter.set_params(p);
+        for _ in 0..2000 {
+            if s.cutter.queue_len() == 0 {
+                break;
+            }
+            grm::model::step(&s.model, &mut s.state, &mut s.ws, None, &mut clock);
+            s.cutter
+                .cut_and_refine(&mut s.model, &mut s.state, &s.ws, None, &mut clock);
+        }
+        assert_eq!(s.cutter.queue_len(), 0, "case {case}");
+        let k = s.cutter.check(&s.model, &s.state);
+        assert!(k.all(), "case {case}: {k:?}");
+        let t = *s.cutter.totals();
+        eprintln!("case {case} dims {d:?}: {t:?}");
+        cut += t.separations - t.torn;
+        torn += t.torn;
+        splits += t.splits;
+    }
+    // The cases did cut, tear and split.
+    assert!(
+        cut > 100 && torn > 50 && splits > 100,
+        "{cut} {torn} {splits}"
+    );
+}
