@@ -273,3 +273,113 @@ fn random_volumes_torn_and_cut_keep_every_invariant_after_every_cycle() {
         "{cut} {torn} {splits}"
     );
 }
+
+fn shipped(scene: &str, traj: &str) -> (grm::config::Scene, grm::config::trajectory::Trajectory) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = grm::config::load(&root.join("configs/scenes").join(scene)).unwrap();
+    let t = grm::config::trajectory::load(
+        &root.join("configs/trajectories").join(traj),
+        scene.grid.voxel_size(),
+    )
+    .unwrap();
+    (scene, t)
+}
+
+fn run_shipped(
+    scene: &grm::config::Scene,
+    t: &grm::config::trajectory::Trajectory,
+    mut each: impl FnMut(usize, &Sim, &grm::model::StepReport, &grm::cut::CutReport),
+) -> Sim {
+    let opts = BuildOptions::from_scene(scene);
+    let l = layout::build(&scene.grid, &opts);
+    let model = Model::new(&l, &scene.materials, scene.params).unwrap();
+    let mut s = Sim {
+        state: State::new(&model),
+        ws: Workspace::new(&model),
+        cutter: Cutter::new(&l, &model, &scene.materials, &scene.anchors, scene.cut),
+        model,
+    };
+    let dt = scene.params.timestep;
+    let shape = t.tool.unwrap_or(scene.tool);
+    let mut clock = WallClock::default();
+    let ticks = (t.duration() / dt).ceil() as usize + 1;
+    for i in 0..ticks {
+        let (p, q) = t.pose_at(i as f64 * dt);
+        let tool = Tool {
+            shape,
+            position: p,
+            orientation: q,
+        };
+        let (r, c) = s.cutter.tick(
+            &mut s.model,
+            &mut s.state,
+            &mut s.ws,
+            Some((&tool, t.mode)),
+            &mut clock,
+        );
+        each(i, &s, &r, &c);
+    }
+    s
+}
+
+#[test]
+fn a_grasped_strip_pulled_along_tears_and_lets_go() {
+    let (scene, t) = shipped("strip.ron", "pull-strip.ron");
+    assert_eq!(t.mode, ToolMode::Grasp);
+    let mut forces = Vec::new();
+    let mut first_tear = None;
+    let s = run_shipped(&scene, &t, |i, s, r, _| {
+        forces.push(r.feedback.force[0]);
+        if first_tear.is_none() && s.cutter.totals().torn > 0 {
+            first_tear = Some(i);
+        }
+    });
+    let torn = s.cutter.totals().torn;
+    let first = first_tear.expect("the strip tore");
+    // It holds for a while first: pulled, the strip pulls back on the tool
+    // (towards -x, the anchor), harder as it stretches.
+    assert!(first > 50, "tore at tick {first}");
+    let peak = forces.iter().fold(0f64, |m, &f| m.min(f));
+    assert!(peak < 0.0);
+    // Once torn through, the tool holds a loose piece: the pull is gone.
+    let end = forces[forces.len() - 100..]
+        .iter()
+        .fold(0f64, |m, &f| m.max(f.abs()));
+    assert!(
+        end < 0.1 * peak.abs(),
+        "pull {end} N at the end vs peak {peak} N"
+    );
+    assert!(torn >= 32, "{torn} faces torn; the section has 32");
+    let k = s.cutter.check(&s.model, &s.state);
+    assert!(k.always(), "{k:?}");
+}
+
+#[test]
+fn the_shipped_scalpel_stroke_cuts_cube64_within_the_budget_and_drains() {
+    let (scene, t) = shipped("cube-64.ron", "cut-cube-64.ron");
+    assert_eq!(t.mode, ToolMode::Blade);
+    let budget = scene.cut.budget.ops;
+    let start = 31_296;
+    let mut max_ops = 0;
+    let mut s = run_shipped(&scene, &t, |_, _, _, c| max_ops = max_ops.max(c.ops));
+    assert_eq!(s.model.element_count(), s.cutter.element_count());
+    let mut clock = WallClock::default();
+    let mut drain = 0;
+    while s.cutter.queue_len() > 0 && drain < 20_000 {
+        let (_, c) = s
+            .cutter
+            .tick(&mut s.model, &mut s.state, &mut s.ws, None, &mut clock);
+        max_ops = max_ops.max(c.ops);
+        drain += 1;
+    }
+    let tot = *s.cutter.totals();
+    assert!(
+        max_ops <= budget && max_ops > 0,
+        "{max_ops} ops in a tick, budget {budget}"
+    );
+    assert_eq!(s.cutter.queue_len(), 0, "drained");
+    assert!(tot.separations > 1000 && tot.splits > 1000, "{tot:?}");
+    assert!(s.cutter.element_count() > start);
+    let k = s.cutter.check(&s.model, &s.state);
+    assert!(k.all(), "{k:?}");
+}

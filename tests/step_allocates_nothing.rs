@@ -69,3 +69,60 @@ fn a_step_allocates_nothing() {
     assert!(contacts > 0, "the tool touched the tissue");
     assert_eq!(n, 0, "{n} allocations in 200 steps");
 }
+
+#[test]
+fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
+    use grm::cut::{Cutter, ToolMode};
+    for (scene, traj) in [
+        ("configs/scenes/cube-32.ron", None),
+        (
+            "configs/scenes/strip.ron",
+            Some("configs/trajectories/pull-strip.ron"),
+        ),
+    ] {
+        let scene = config::load(Path::new(scene)).unwrap();
+        let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+        let mut m = Model::new(&l, &scene.materials, scene.params).unwrap();
+        let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
+        let mut cutter = Cutter::new(&l, &m, &scene.materials, &scene.anchors, scene.cut);
+        let traj =
+            traj.map(|t| config::trajectory::load(Path::new(t), scene.grid.voxel_size()).unwrap());
+        let mut clock = WallClock::default();
+        let dt = scene.params.timestep;
+        // cube-32: a blade along y coming down through x = 16 voxels.
+        let blade = model::ToolShape::Capsule {
+            radius: 0.5e-3,
+            half_length: 20e-3,
+        };
+        let f = std::f32::consts::FRAC_1_SQRT_2;
+        let n = allocations(|| {
+            for i in 0..600 {
+                let (tool, mode) = match &traj {
+                    Some(t) => {
+                        let (p, q) = t.pose_at(i as f64 * dt);
+                        (
+                            Tool {
+                                shape: t.tool.unwrap(),
+                                position: p,
+                                orientation: q,
+                            },
+                            t.mode,
+                        )
+                    }
+                    None => (
+                        Tool {
+                            shape: blade,
+                            position: [0.016, 0.016, 0.034 - 0.00003 * i as f32],
+                            orientation: [f, f, 0.0, 0.0],
+                        },
+                        ToolMode::Blade,
+                    ),
+                };
+                cutter.tick(&mut m, &mut s, &mut ws, Some((&tool, mode)), &mut clock);
+            }
+        });
+        let t = cutter.totals();
+        assert!(t.separations > 0 && t.splits > 0 && t.ops > 0, "{t:?}");
+        assert_eq!(n, 0, "{n} allocations in 600 cutting ticks");
+    }
+}

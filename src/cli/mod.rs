@@ -1,6 +1,7 @@
 //! Subcommands of the `grm` binary.
 
 mod bench;
+mod cut;
 mod inspect;
 
 use std::process::ExitCode;
@@ -23,6 +24,9 @@ enum Command {
     /// Step the GRM and the full voxel model of a scene and report ns per
     /// element-step by phase.
     Bench(bench::Args),
+    /// Run a scripted tool (a scalpel stroke, a pull) with cutting and
+    /// tearing, drain the reconstruction queue, and report it.
+    Cut(cut::Args),
 }
 
 /// Exit status when an invariant fails.
@@ -35,6 +39,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Cut(args) => cut::run(args),
     };
     match result {
         Ok(code) => code,

@@ -46,6 +46,8 @@ pub struct Scene {
     pub params: crate::model::Params,
     /// The rigid tool's shape, metres.
     pub tool: crate::model::ToolShape,
+    /// Cutting and reconstruction tunables.
+    pub cut: crate::cut::CutParams,
 }
 
 /// Checked material constants.

@@ -39,6 +39,9 @@ pub struct SceneFile {
     /// The rigid tool.
     #[serde(default)]
     pub tool: ToolFile,
+    /// Cutting and reconstruction.
+    #[serde(default)]
+    pub cutting: CuttingFile,
 }
 
 /// Units of coordinates in shapes, regions and anchors.
@@ -205,6 +208,33 @@ pub enum ModeFile {
     Force,
     /// Element stiffness capped at `alpha` of the one-step stiffness.
     Bounded { alpha: f64 },
+}
+
+/// Cutting and reconstruction.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Cutting")]
+pub struct CuttingFile {
+    /// Reconstruction operations allowed per tick (default: `64`).
+    pub budget_ops: i64,
+    /// Reconstruction time allowed per tick, µs (default: none).
+    pub budget_us: Option<f64>,
+    /// Ticks over which every level-0 element is screened for tearing
+    /// (default: `4`).
+    pub tear_sweep: i64,
+    /// Whether connections tear (default: `true`).
+    pub tearing: bool,
+}
+
+impl Default for CuttingFile {
+    fn default() -> Self {
+        let p = crate::cut::CutParams::default();
+        Self {
+            budget_ops: p.budget.ops as i64,
+            budget_us: None,
+            tear_sweep: p.tear_sweep as i64,
+            tearing: p.tearing,
+        }
+    }
 }
 
 /// The rigid tool.

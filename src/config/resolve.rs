@@ -130,6 +130,7 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
 
     let params = model_params(ctx, &root.k("model"), &f.model)?;
     let tool = tool_shape(ctx, &root.k("tool").k("shape"), &f.tool, voxel_size, scale)?;
+    let cut = cut_params(ctx, &root.k("cutting"), &f.cutting)?;
 
     Ok(Scene {
         name,
@@ -141,6 +142,51 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
         capacity,
         params,
         tool,
+        cut,
+    })
+}
+
+fn cut_params(
+    ctx: &Ctx,
+    p: &P,
+    c: &super::raw::CuttingFile,
+) -> Result<crate::cut::CutParams, ConfigError> {
+    if !(1..=1_000_000).contains(&c.budget_ops) {
+        return Err(ctx.invalid(
+            &p.k("budget_ops"),
+            format!(
+                "the budget must be in 1..=1000000 operations, got {}",
+                c.budget_ops
+            ),
+        ));
+    }
+    if !(1..=1000).contains(&c.tear_sweep) {
+        return Err(ctx.invalid(
+            &p.k("tear_sweep"),
+            format!(
+                "the tearing sweep must be in 1..=1000 ticks, got {}",
+                c.tear_sweep
+            ),
+        ));
+    }
+    let ns = match c.budget_us {
+        None => None,
+        Some(us) => Some(
+            (ctx.range(
+                &p.k("budget_us"),
+                us,
+                (0.0, true, 1e6),
+                "the time budget (µs)",
+            )? * 1e3) as u64,
+        ),
+    };
+    Ok(crate::cut::CutParams {
+        budget: crate::cut::Budget {
+            ops: c.budget_ops as u32,
+            ns,
+        },
+        tear_sweep: c.tear_sweep as u32,
+        tearing: c.tearing,
     })
 }
 

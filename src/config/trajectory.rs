@@ -20,8 +20,22 @@ pub struct TrajectoryFile {
     /// The tool's shape, replacing the scene's (default: the scene's).
     #[serde(default)]
     pub tool: Option<ToolShapeFile>,
+    /// What the tool does: `Push` (default), `Blade` (its axis cuts) or
+    /// `Grasp` (holds what it is in and pulls it along).
+    #[serde(default)]
+    pub mode: ToolModeFile,
     /// Poses over time, times strictly increasing.
     pub keyframes: Vec<KeyframeFile>,
+}
+
+/// The tool's mode in a trajectory file.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ToolModeFile {
+    #[default]
+    Push,
+    Blade,
+    Grasp,
 }
 
 /// One pose.
@@ -47,6 +61,8 @@ fn identity() -> [f64; 4] {
 pub struct Trajectory {
     /// The tool's shape if the file gives one.
     pub tool: Option<ToolShape>,
+    /// What the tool does.
+    pub mode: crate::cut::ToolMode,
     times: Vec<f64>,
     positions: Vec<[f32; 3]>,
     orientations: Vec<[f32; 4]>,
@@ -178,8 +194,21 @@ pub fn parse(src: &str, file: &Path, voxel_size: f64) -> Result<Trajectory, Conf
             })
         }
     };
+    if matches!(f.mode, ToolModeFile::Blade)
+        && !matches!(tool, Some(ToolShape::Capsule { .. }) | None)
+    {
+        return Err(ctx.invalid(
+            &root.k("mode"),
+            "a Blade cuts along a capsule's axis: give the tool a Capsule shape",
+        ));
+    }
     Ok(Trajectory {
         tool,
+        mode: match f.mode {
+            ToolModeFile::Push => crate::cut::ToolMode::Push,
+            ToolModeFile::Blade => crate::cut::ToolMode::Blade,
+            ToolModeFile::Grasp => crate::cut::ToolMode::Grasp,
+        },
         times,
         positions,
         orientations,

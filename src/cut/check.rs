@@ -72,12 +72,12 @@ impl Cutter {
         }
         let mut coverage = true;
         let mut no_overlap = true;
-        for i in 0..nvox {
-            let tissue = self.cells[i] != 0;
-            if count[i] > 1 {
+        for (&cell, &n) in self.cells.iter().zip(&count) {
+            let tissue = cell != 0;
+            if n > 1 {
                 no_overlap = false;
             }
-            if tissue && count[i] == 0 || !tissue && count[i] != 0 {
+            if tissue && n == 0 || !tissue && n != 0 {
                 coverage = false;
             }
         }

@@ -346,9 +346,8 @@ impl Cutter {
         }
         let full = if model.vertex_capacity() - model.vertex_count() < HEADROOM_VERTICES {
             Some(Full::Vertices)
-        } else if !model.has_room(HEADROOM_LIST) {
-            Some(Full::Elements)
-        } else if self.vpool.capacity() - self.vpool.len() < HEADROOM_LIST
+        } else if !model.has_room(HEADROOM_LIST)
+            || self.vpool.capacity() - self.vpool.len() < HEADROOM_LIST
             || self.level.capacity() - self.level.len() < 16
         {
             Some(Full::Elements)

@@ -179,29 +179,26 @@ impl Cutter {
         for _ in 0..per_tick {
             let b = self.sweep_batch % nb;
             self.sweep_batch = (b + 1) % nb;
+            // Level-0 elements have 8 vertices: other batches are skipped.
+            let Some(peak) = model.batch_peak_force2::<8>(ws, b) else {
+                continue;
+            };
             for lane in 0..crate::model::LANES as u8 {
                 let at = LaneRef {
                     batch: b as u32,
                     lane,
                 };
                 let e = model.lane_element(at);
-                if e == u32::MAX
-                    || self.level[e as usize] != 0
-                    || model.lane_vertices(at).count() != 8
-                {
+                if e == u32::MAX || self.level[e as usize] != 0 {
                     continue;
                 }
                 c.screened += 1;
                 let thr_a =
                     self.materials[self.material[e as usize] as usize].separation_threshold as f32;
-                let fa = self.corner_forces(model, ws, at);
-                let peak = fa
-                    .iter()
-                    .map(|f| f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
-                    .fold(0f32, f32::max);
-                if peak < (thr_a / 4.0).powi(2) {
+                if peak[lane as usize] < (thr_a / 4.0).powi(2) {
                     continue;
                 }
+                let fa = self.corner_forces(model, ws, at);
                 let p = self.block[e as usize];
                 for axis in 0..3 {
                     for up in [false, true] {

@@ -411,6 +411,31 @@ impl Model {
             && self.slot_cap - self.slots_used >= 1024
     }
 
+    /// For a batch of `N`-vertex elements, the largest squared force each
+    /// lane's element put on one of its vertices in the last phase (a);
+    /// `None` for a batch of another vertex count.
+    pub fn batch_peak_force2<const N: usize>(
+        &self,
+        ws: &super::Workspace,
+        b: usize,
+    ) -> Option<[f32; LANES]> {
+        let batch = self.batches[b];
+        if batch.n as usize != N {
+            return None;
+        }
+        let mut peak = [0f32; LANES];
+        for i in 0..N {
+            let o = (batch.slot0 as usize + i) * 3 * LANES;
+            let f = &ws.out[o..o + 3 * LANES];
+            for l in 0..LANES {
+                let f2 =
+                    f[l] * f[l] + f[LANES + l] * f[LANES + l] + f[2 * LANES + l] * f[2 * LANES + l];
+                peak[l] = peak[l].max(f2);
+            }
+        }
+        Some(peak)
+    }
+
     /// Number of elements a vertex belongs to.
     pub fn vertex_degree(&self, v: usize) -> usize {
         (self.inc_end[v] - self.inc_start[v]) as usize

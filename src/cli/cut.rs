@@ -1,0 +1,224 @@
+//! `grm cut [SCENE] --trajectory FILE [--json]`: a scripted tool run with
+//! cutting and tearing, then ticks without the tool until the
+//! reconstruction queue drains; reports the work per tick against the
+//! budget, the drain, elements before and after, separations and splits,
+//! and checks every invariant at the end.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use grm::config::trajectory;
+use grm::cut::Cutter;
+use grm::layout::{self, BuildOptions};
+use grm::model::{Model, State, Tool, WallClock, Workspace};
+use serde::Serialize;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A scene file, `cube:N`, `sphere:D`, or nothing for the embedded
+    /// default.
+    scene: Option<String>,
+    /// The tool's trajectory (RON; its `mode` says whether it cuts).
+    #[arg(long)]
+    trajectory: PathBuf,
+    /// Reconstruction operations per tick (default: the scene's
+    /// `cutting.budget_ops`).
+    #[arg(long)]
+    budget: Option<u32>,
+    /// Ticks allowed after the trajectory for the queue to drain.
+    #[arg(long, default_value_t = 20_000)]
+    drain_limit: u64,
+    /// Print one JSON object (keys in docs/cutting.md).
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    scene: String,
+    trajectory: String,
+    mode: String,
+    budget_ops: u32,
+    ticks_with_tool: u64,
+    /// Ticks after the tool's last tick until the queue was empty.
+    drain_ticks: u64,
+    drained: bool,
+    elements_start: usize,
+    elements_end: usize,
+    vertices_start: usize,
+    vertices_end: usize,
+    separations: u64,
+    torn: u64,
+    splits: u64,
+    children: u64,
+    retired: u64,
+    reconstruction_ops: u64,
+    max_ops_per_tick: u32,
+    ticks_with_reconstruction: u64,
+    /// Histogram of operations per tick: `[ops, ticks]` for each value
+    /// seen.
+    ops_per_tick: Vec<[u64; 2]>,
+    max_queue: u32,
+    capacity_events: u64,
+    reconstruction_us_mean: f64,
+    reconstruction_us_max: f64,
+    step_us_mean: f64,
+    invariants_hold: bool,
+    mass_error: f64,
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let mut scene = super::inspect::load(args.scene.as_deref())?;
+    let traj = trajectory::load(&args.trajectory, scene.grid.voxel_size())?;
+    if let Some(b) = args.budget {
+        anyhow::ensure!(b > 0, "--budget must be at least 1");
+        scene.cut.budget.ops = b;
+    }
+    let opts = BuildOptions::from_scene(&scene);
+    let l = layout::build(&scene.grid, &opts);
+    let mut model = Model::new(&l, &scene.materials, scene.params)?;
+    let mut state = State::new(&model);
+    let mut ws = Workspace::new(&model);
+    let mut cutter = Cutter::new(&l, &model, &scene.materials, &scene.anchors, scene.cut);
+    drop(l);
+    let shape = traj.tool.unwrap_or(scene.tool);
+    let dt = scene.params.timestep;
+    let ticks = (traj.duration() / dt).ceil() as u64 + 1;
+    let elements_start = cutter.element_count();
+    let vertices_start = model.vertex_count();
+    let mut clock = WallClock::default();
+    let mut hist = std::collections::BTreeMap::<u32, u64>::new();
+    let (mut recon_ns, mut recon_max, mut step_ns) = (0u64, 0u64, 0u64);
+    let mut max_queue = 0;
+    let mut with_recon = 0;
+    let mut tick = 0u64;
+    let mut drain_ticks = 0;
+    let progress = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    loop {
+        let with_tool = tick < ticks;
+        if !with_tool && cutter.queue_len() == 0 {
+            break;
+        }
+        if !with_tool {
+            if drain_ticks >= args.drain_limit {
+                break;
+            }
+            drain_ticks += 1;
+        }
+        let (p, q) = traj.pose_at(tick as f64 * dt);
+        let tool = Tool {
+            shape,
+            position: p,
+            orientation: q,
+        };
+        let (r, c) = cutter.tick(
+            &mut model,
+            &mut state,
+            &mut ws,
+            with_tool.then_some((&tool, traj.mode)),
+            &mut clock,
+        );
+        *hist.entry(c.ops).or_default() += 1;
+        recon_ns += r.ns.reconstruction;
+        recon_max = recon_max.max(r.ns.reconstruction);
+        step_ns += r.ns.total();
+        max_queue = max_queue.max(c.queued);
+        with_recon += (c.ops > 0) as u64;
+        tick += 1;
+        if progress && tick.is_multiple_of(100) {
+            eprint!(
+                "\rcut: tick {tick}/{ticks}{} — {} elements, queue {}   ",
+                if with_tool { "" } else { " (draining)" },
+                cutter.element_count(),
+                c.queued
+            );
+        }
+    }
+    if progress {
+        eprintln!();
+    }
+    if !args.json {
+        eprintln!("cut: checking every invariant …");
+    }
+    let check = cutter.check(&model, &state);
+    let t = *cutter.totals();
+    let report = Report {
+        scene: scene.name.clone(),
+        trajectory: args.trajectory.display().to_string(),
+        mode: format!("{:?}", traj.mode),
+        budget_ops: scene.cut.budget.ops,
+        ticks_with_tool: ticks,
+        drain_ticks,
+        drained: cutter.queue_len() == 0,
+        elements_start,
+        elements_end: cutter.element_count(),
+        vertices_start,
+        vertices_end: model.vertex_count(),
+        separations: t.separations,
+        torn: t.torn,
+        splits: t.splits,
+        children: t.children,
+        retired: t.retired,
+        reconstruction_ops: t.ops,
+        max_ops_per_tick: t.max_tick_ops,
+        ticks_with_reconstruction: with_recon,
+        ops_per_tick: hist.iter().map(|(&k, &v)| [k as u64, v]).collect(),
+        max_queue,
+        capacity_events: t.capacity_events,
+        reconstruction_us_mean: recon_ns as f64 / tick.max(1) as f64 * 1e-3,
+        reconstruction_us_max: recon_max as f64 * 1e-3,
+        step_us_mean: step_ns as f64 / tick.max(1) as f64 * 1e-3,
+        invariants_hold: if cutter.queue_len() == 0 {
+            check.all()
+        } else {
+            check.always()
+        },
+        mass_error: check.mass_error,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        let r = &report;
+        println!(
+            "{} with {} ({}), budget {} ops/tick",
+            r.scene, r.trajectory, r.mode, r.budget_ops
+        );
+        println!(
+            "ticks: {} with the tool, then {} until the queue drained{}",
+            r.ticks_with_tool,
+            r.drain_ticks,
+            if r.drained { "" } else { " (NOT drained)" }
+        );
+        println!(
+            "elements {} -> {}, vertices {} -> {}",
+            r.elements_start, r.elements_end, r.vertices_start, r.vertices_end
+        );
+        println!(
+            "separations {} (torn {}), vertex splits {}, children {}, parents retired {}",
+            r.separations, r.torn, r.splits, r.children, r.retired
+        );
+        println!(
+            "reconstruction: {} ops over {} ticks, at most {} in a tick (budget {}), queue at most {}",
+            r.reconstruction_ops,
+            r.ticks_with_reconstruction,
+            r.max_ops_per_tick,
+            r.budget_ops,
+            r.max_queue
+        );
+        println!(
+            "phase (b) {:.1} µs mean, {:.1} µs max per tick; whole tick {:.1} µs mean",
+            r.reconstruction_us_mean, r.reconstruction_us_max, r.step_us_mean
+        );
+        println!(
+            "capacity events {}; invariants {}; mass error {:.2e}",
+            r.capacity_events,
+            if r.invariants_hold { "hold" } else { "FAIL" },
+            r.mass_error
+        );
+    }
+    if report.invariants_hold {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Ok(ExitCode::from(super::EXIT_INVARIANT))
+    }
+}
