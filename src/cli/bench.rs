@@ -5,6 +5,7 @@
 use std::process::ExitCode;
 
 use grm::config::Scene;
+use grm::cut::{Cutter, ToolMode};
 use grm::layout::{self, BuildOptions};
 use grm::model::{self, Model, Phases, State, Tool, ToolShape, WallClock, Workspace};
 use serde::Serialize;
@@ -24,6 +25,11 @@ pub struct Args {
     /// alternating, each step starting on caches the other just used).
     #[arg(long, default_value_t = 50)]
     block: u32,
+    /// The cutting scenario: both models follow this trajectory (its
+    /// mode, e.g. a `Blade`) with cutting, tearing and reconstruction on,
+    /// from its start (warm-up included); phase (b) is then measured.
+    #[arg(long)]
+    trajectory: Option<std::path::PathBuf>,
 }
 
 /// Figures of one model, per element and step.
@@ -50,8 +56,14 @@ impl PhasesNs {
 
 #[derive(Debug, Serialize)]
 struct ModelFigures {
+    /// Elements at the end (the mean over the run divides the times).
     elements: usize,
     vertices: usize,
+    /// With a trajectory: the mean element count the figures are per.
+    mean_elements: f64,
+    separations: u64,
+    splits: u64,
+    reconstruction_ops: u64,
     ns_per_element_step: f64,
     phases_ns_per_element: PhasesNs,
     steps_per_s: f64,
@@ -80,12 +92,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         gravity: [0.0; 3],
         ..scene.params
     };
-    let mut runs = [
-        Run::new(Model::new(&grm_layout, &scene.materials, params)?),
-        Run::new(Model::new(&voxel_layout, &scene.materials, params)?),
-    ];
+    let traj = match &args.trajectory {
+        Some(p) => Some(grm::config::trajectory::load(p, scene.grid.voxel_size())?),
+        None => None,
+    };
+    let make = |l: &layout::Layout| -> anyhow::Result<Run> {
+        let m = Model::new(l, &scene.materials, params)?;
+        let cutter = traj
+            .as_ref()
+            .map(|_| Cutter::new(l, &m, &scene.materials, &scene.anchors, scene.cut));
+        Ok(Run::new(m, cutter))
+    };
+    let mut runs = [make(&grm_layout)?, make(&voxel_layout)?];
     drop((grm_layout, voxel_layout));
     let tool = pressing_tool(&scene);
+    let scripted = traj.as_ref().map(|t| (t, t.tool.unwrap_or(scene.tool)));
     let pinned = pin_to_last_cpu();
     if !args.json {
         let fill =
@@ -114,7 +135,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let block = args.block.max(1).min(WARMUP + steps - done);
         for r in &mut runs {
             for s in done..done + block {
-                r.step(&tool, s >= WARMUP);
+                match scripted {
+                    None => r.step(&tool, s >= WARMUP),
+                    Some((t, shape)) => {
+                        let (p, q) = t.pose_at(s as f64 * scene.params.timestep);
+                        let tool = Tool {
+                            shape,
+                            position: p,
+                            orientation: q,
+                        };
+                        r.tick(&tool, t.mode, s >= WARMUP)
+                    }
+                }
             }
         }
         done += block;
@@ -123,8 +155,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let contacts = [0, 1].map(|i| runs[i].contacts as f64 / steps as f64);
     let [g, v] = runs.map(|r| r.figures(steps));
     let report = Report {
-        step_time_ratio: (g.ns_per_element_step * g.elements as f64)
-            / (v.ns_per_element_step * v.elements as f64),
+        step_time_ratio: (g.ns_per_element_step * g.mean_elements)
+            / (v.ns_per_element_step * v.mean_elements),
         grm: g,
         voxel: v,
     };
@@ -188,20 +220,42 @@ struct Run {
     model: Model,
     state: State,
     ws: Workspace,
+    cutter: Option<Cutter>,
     clock: WallClock,
     ns: Phases,
     contacts: u64,
+    /// Σ element count over measured steps.
+    element_steps: u64,
 }
 
 impl Run {
-    fn new(model: Model) -> Self {
+    fn new(model: Model, cutter: Option<Cutter>) -> Self {
         Self {
             state: State::new(&model),
             ws: Workspace::new(&model),
             model,
+            cutter,
             clock: WallClock::default(),
             ns: Phases::default(),
             contacts: 0,
+            element_steps: 0,
+        }
+    }
+
+    /// One tick of the cutting scenario.
+    fn tick(&mut self, tool: &Tool, mode: ToolMode, measure: bool) {
+        let cutter = self.cutter.as_mut().expect("a cutter with a trajectory");
+        let (r, _) = cutter.tick(
+            &mut self.model,
+            &mut self.state,
+            &mut self.ws,
+            Some((tool, mode)),
+            &mut self.clock,
+        );
+        if measure {
+            self.ns.add(&r.ns);
+            self.contacts += r.feedback.contacts as u64;
+            self.element_steps += self.model.element_count() as u64;
         }
     }
 
@@ -216,14 +270,25 @@ impl Run {
         if measure {
             self.ns.add(&r.ns);
             self.contacts += r.feedback.contacts as u64;
+            self.element_steps += self.model.element_count() as u64;
         }
     }
 
     fn figures(self, steps: u32) -> ModelFigures {
-        let per = |ns: u64| ns as f64 / (steps as f64 * self.model.element_count() as f64);
+        let mean = self.element_steps as f64 / steps as f64;
+        let per = |ns: u64| ns as f64 / (steps as f64 * mean);
+        let t = self
+            .cutter
+            .as_ref()
+            .map(|c| *c.totals())
+            .unwrap_or_default();
         ModelFigures {
             elements: self.model.element_count(),
             vertices: self.model.vertex_count(),
+            mean_elements: mean,
+            separations: t.separations,
+            splits: t.splits,
+            reconstruction_ops: t.ops,
             ns_per_element_step: per(self.ns.total()),
             phases_ns_per_element: PhasesNs {
                 elastic: per(self.ns.elastic),
@@ -267,7 +332,20 @@ fn print_text(r: &Report) {
         "steps per s  {:>10.0} {:>12.0}",
         r.grm.steps_per_s, r.voxel.steps_per_s
     );
-    let element_ratio = r.grm.elements as f64 / r.voxel.elements as f64;
+    if r.grm.separations + r.voxel.separations > 0 {
+        println!(
+            "cutting: separations {} / {}, vertex splits {} / {}, reconstruction ops {} / {}; mean elements {:.0} / {:.0}",
+            r.grm.separations,
+            r.voxel.separations,
+            r.grm.splits,
+            r.voxel.splits,
+            r.grm.reconstruction_ops,
+            r.voxel.reconstruction_ops,
+            r.grm.mean_elements,
+            r.voxel.mean_elements
+        );
+    }
+    let element_ratio = r.grm.mean_elements / r.voxel.mean_elements;
     println!(
         "step time GRM / voxel {:.4}; element ratio {:.4}; ({:.2}× the element ratio)",
         r.step_time_ratio,

@@ -135,8 +135,8 @@ impl Model {
         let h = layout.voxel_size();
         // Room for topology change, from the layout's reserved capacity:
         // new vertices, and for new elements batches and slots (a new
-        // element has 8 vertices at level 0 and rarely more than
-        // `NEW_SLOTS` on average, rebuilt parents included).
+        // element has 8 vertices at level 0, rarely more than 12 on
+        // average with rebuilt parents, and shares its batch).
         let nv_cap = layout.vertex_capacity().max(nv);
         let extra = layout.element_capacity().saturating_sub(ne);
         let dummy = nv_cap as u32;
@@ -427,8 +427,10 @@ impl Model {
     }
 }
 
-/// Slots reserved per element of the layout's extra element capacity.
-const NEW_SLOTS: usize = 12;
+/// Slots reserved per element of the layout's extra element capacity:
+/// a slot is one vertex of eight lanes, so this covers elements of 12
+/// vertices in batches half full.
+const NEW_SLOTS: usize = 3;
 /// Elements per made batch assumed in reserving batches (lanes are
 /// shared by elements of one vertex count).
 const NEW_PER_BATCH: usize = 4;

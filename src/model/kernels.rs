@@ -731,10 +731,13 @@ pub(crate) fn collision_checked(
             }
         }
     }
-    // Vertices made by topology change are in no tile: each is tested.
+    // Vertices made by topology change are in no tile: each is tested
+    // against the tool's box first.
     for v in model.static_nv..model.nv {
         tested += 1;
-        if model.free[v] != 0.0 {
+        let x = state.position(model, v);
+        let inside = (0..3).all(|c| x[c] >= lo[c] && x[c] <= hi[c]);
+        if inside && model.free[v] != 0.0 {
             push_out(model, state, tool, (a, b, r), inv_dt, v, &mut fb);
         }
     }
