@@ -42,6 +42,11 @@ struct Report {
     ticks_with_tool: u64,
     /// Ticks after the tool's last tick until the queue was empty.
     drain_ticks: u64,
+    /// The last tick that released a face, and the first tick after it
+    /// that ended with an empty queue: `ticks_to_drain` apart.
+    last_release_tick: u64,
+    drained_at_tick: u64,
+    ticks_to_drain: u64,
     drained: bool,
     elements_start: usize,
     elements_end: usize,
@@ -93,6 +98,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut with_recon = 0;
     let mut tick = 0u64;
     let mut drain_ticks = 0;
+    let (mut last_release, mut drained_at) = (0u64, 0u64);
     let progress = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     loop {
         let with_tool = tick < ticks;
@@ -119,6 +125,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             &mut clock,
         );
         *hist.entry(c.ops).or_default() += 1;
+        if c.released > 0 {
+            last_release = tick;
+            drained_at = u64::MAX;
+        }
+        if c.queued == 0 && drained_at == u64::MAX {
+            drained_at = tick;
+        }
         recon_ns += r.ns.reconstruction;
         recon_max = recon_max.max(r.ns.reconstruction);
         step_ns += r.ns.total();
@@ -149,6 +162,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         budget_ops: scene.cut.budget.ops,
         ticks_with_tool: ticks,
         drain_ticks,
+        last_release_tick: last_release,
+        drained_at_tick: drained_at,
+        ticks_to_drain: drained_at.saturating_sub(last_release),
         drained: cutter.queue_len() == 0,
         elements_start,
         elements_end: cutter.element_count(),
@@ -188,6 +204,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             r.ticks_with_tool,
             r.drain_ticks,
             if r.drained { "" } else { " (NOT drained)" }
+        );
+        println!(
+            "last face released at tick {}, queue empty at tick {} ({} ticks to drain)",
+            r.last_release_tick, r.drained_at_tick, r.ticks_to_drain
         );
         println!(
             "elements {} -> {}, vertices {} -> {}",

@@ -39,7 +39,7 @@ use crate::config::{Anchor, Material};
 use crate::layout::Layout;
 use crate::model::{Full, LaneRef, Model, PhaseClock, State, StepReport, Tool, Workspace};
 
-pub use check::Check;
+pub use check::{Check, MASS_TOLERANCE};
 
 /// What the tool does besides pushing tissue out of itself.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
