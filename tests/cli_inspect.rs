@@ -126,8 +126,12 @@ fn bench_json_has_exactly_the_documented_keys() {
             keys(m),
             [
                 "elements",
+                "mean_elements",
                 "ns_per_element_step",
                 "phases_ns_per_element",
+                "reconstruction_ops",
+                "separations",
+                "splits",
                 "steps_per_s",
                 "vertices"
             ]
@@ -159,4 +163,61 @@ fn bench_runs_the_default_scene() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("(e) collision"));
+}
+
+#[test]
+fn cut_reports_a_torn_strip_with_its_documented_keys() {
+    let out = grm(&[
+        "cut",
+        "configs/scenes/strip.ron",
+        "--trajectory",
+        "configs/trajectories/pull-strip.ron",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+    k.sort();
+    let mut want = [
+        "scene",
+        "trajectory",
+        "mode",
+        "budget_ops",
+        "ticks_with_tool",
+        "drain_ticks",
+        "last_release_tick",
+        "drained_at_tick",
+        "ticks_to_drain",
+        "drained",
+        "elements_start",
+        "elements_end",
+        "vertices_start",
+        "vertices_end",
+        "separations",
+        "torn",
+        "splits",
+        "children",
+        "retired",
+        "reconstruction_ops",
+        "max_ops_per_tick",
+        "ticks_with_reconstruction",
+        "ops_per_tick",
+        "max_queue",
+        "capacity_events",
+        "reconstruction_us_mean",
+        "reconstruction_us_max",
+        "step_us_mean",
+        "invariants_hold",
+        "mass_error",
+    ];
+    want.sort();
+    assert_eq!(k, want);
+    assert_eq!(v["mode"], "Grasp");
+    assert_eq!(v["invariants_hold"], true);
+    assert!(v["torn"].as_u64().unwrap() > 0 && v["splits"].as_u64().unwrap() > 0);
+    assert!(v["max_ops_per_tick"].as_u64().unwrap() <= v["budget_ops"].as_u64().unwrap());
 }
