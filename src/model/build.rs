@@ -364,13 +364,7 @@ impl Model {
                     for c in 0..3 {
                         m.offset[(slot * 3 + c) * LANES + l] = o[c];
                     }
-                    a[0] += r[0] * r[0];
-                    a[1] += r[1] * r[1];
-                    a[2] += r[2] * r[2];
-                    a[3] += r[0] * r[1];
-                    a[4] += r[0] * r[2];
-                    a[5] += r[1] * r[2];
-                    spread += (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) / (h * h);
+                    add_moment(&mut a, &mut spread, r, h);
                 }
                 for (d, x) in a.iter().enumerate() {
                     m.arest[(b * 6 + d) * LANES + l] = *x as f32;
@@ -436,6 +430,19 @@ const NEW_SLOTS: usize = 3;
 const NEW_PER_BATCH: usize = 4;
 /// Vertex counts a made element may have: `0..MAX_OPEN_N`.
 pub(crate) const MAX_OPEN_N: usize = 512;
+
+/// Adds rest offset `r` to `Σ R0 R0ᵀ` (xx yy zz xy xz yz) and to the
+/// spread `Σ |R0|²` in voxels² (voxel edge `h`).
+#[inline]
+pub(crate) fn add_moment(a: &mut [f64; 6], spread: &mut f64, r: [f64; 3], h: f64) {
+    a[0] += r[0] * r[0];
+    a[1] += r[1] * r[1];
+    a[2] += r[2] * r[2];
+    a[3] += r[0] * r[1];
+    a[4] += r[0] * r[2];
+    a[5] += r[1] * r[2];
+    *spread += (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) / (h * h);
+}
 
 /// A rest offset as the kernels compute it: `(offset − centre) · h`, in
 /// single precision.

@@ -15,7 +15,7 @@
 
 use std::fmt;
 
-use super::build::{MAX_OPEN_N, rest_offset};
+use super::build::{MAX_OPEN_N, add_moment, rest_offset};
 use super::{Batch, LANES, Mode, Model, Params, State};
 use crate::config::Material;
 
@@ -335,13 +335,7 @@ impl Model {
                 self.offset[(slot * 3 + c) * LANES + l] = o[c];
             }
             let r = [0, 1, 2].map(|c| rest_offset(o[c], centre[c], hf) as f64);
-            a[0] += r[0] * r[0];
-            a[1] += r[1] * r[1];
-            a[2] += r[2] * r[2];
-            a[3] += r[0] * r[1];
-            a[4] += r[0] * r[2];
-            a[5] += r[1] * r[2];
-            spread += (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) / (h * h);
+            add_moment(&mut a, &mut spread, r, h);
             self.add_incidence(v as usize, (slot * 3 * LANES + l) as u32);
             let was_here = (v as usize) < self.static_nv && before[..nb].contains(&v);
             if !(in_tiles && was_here) {

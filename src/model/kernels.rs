@@ -552,11 +552,16 @@ fn sum_vertex(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
 /// Phase (c) for the deferred vertices (those made or joined by topology
 /// change), after the batches made by it.
 pub(crate) fn summation_deferred(model: &Model, ws: &mut Workspace) -> usize {
+    sum_into(model, ws, model.deferred.iter().map(|&v| v as usize))
+}
+
+/// Phase (c) for the vertices `vs`.
+#[inline(always)]
+fn sum_into(model: &Model, ws: &mut Workspace, vs: impl Iterator<Item = usize>) -> usize {
     let out = &ws.out;
     let [fx, fy, fz] = &mut ws.force;
     let mut terms = 0;
-    for &v in &model.deferred {
-        let v = v as usize;
+    for v in vs {
         let (f, n) = sum_vertex(model, out, v);
         fx[v] = f[0];
         fy[v] = f[1];
@@ -572,17 +577,7 @@ pub(crate) fn summation_vertices(
     ws: &mut Workspace,
     range: std::ops::Range<usize>,
 ) -> usize {
-    let out = &ws.out;
-    let [fx, fy, fz] = &mut ws.force;
-    let mut terms = 0;
-    for v in range {
-        let (f, n) = sum_vertex(model, out, v);
-        fx[v] = f[0];
-        fy[v] = f[1];
-        fz[v] = f[2];
-        terms += n;
-    }
-    terms
+    sum_into(model, ws, range)
 }
 
 /// Phase (d): semi-implicit Euler with damping, gravity and anchors:
