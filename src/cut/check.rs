@@ -105,11 +105,13 @@ impl Cutter {
             if !self.alive[e as usize] {
                 continue;
             }
-            let at = self.lane[e as usize];
-            if at.batch == u32::MAX || model.lane_element(at) != e {
-                lanes = false;
-                continue;
-            }
+            let at = match self.home[e as usize] {
+                super::Home::Placed(at) if model.lane_element(at) == e => at,
+                _ => {
+                    lanes = false;
+                    continue;
+                }
+            };
             let mut mine: Vec<u32> = self.verts(e).to_vec();
             let mut theirs: Vec<u32> = model.lane_vertices(at).collect();
             mine.sort_unstable();

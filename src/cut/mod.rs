@@ -178,7 +178,7 @@ pub struct Cutter {
     pub(crate) material: Vec<u8>,
     pub(crate) mass: Vec<f64>,
     pub(crate) alive: Vec<bool>,
-    pub(crate) lane: Vec<LaneRef>,
+    pub(crate) home: Vec<Home>,
     /// Element `e`'s vertices: `vpool[vstart[e]..vstart[e] + vlen[e]]`,
     /// room up to `vroom[e]` entries.
     pub(crate) vstart: Vec<u32>,
@@ -203,6 +203,18 @@ pub struct Cutter {
     pub(crate) totals: CutTotals,
     pub(crate) stopped: bool,
     pub(crate) total_mass: f64,
+}
+
+/// Where an element is in the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Home {
+    /// In this lane.
+    Placed(LaneRef),
+    /// Made this cycle, not yet written into the model; its rotation's
+    /// warm start (its parent's).
+    New([f32; 4]),
+    /// Retired: all its octants became children.
+    Retired,
 }
 
 /// Vertices held by a grasping tool, with their offsets in its frame.
@@ -258,11 +270,6 @@ impl Cutter {
         self.alive.iter().filter(|&&a| a).count()
     }
 
-    /// Level of element `e` (meaningful while it is alive).
-    pub fn level(&self, e: u32) -> u8 {
-        self.level[e as usize]
-    }
-
     /// True when the cutter has stopped for want of room.
     pub fn stopped(&self) -> bool {
         self.stopped
@@ -297,13 +304,9 @@ impl Cutter {
             Some((t, ToolMode::Grasp)) => r.feedback = self.hold(model, state, ws, t),
             _ => self.grasp.active = false,
         }
-        let mut c = self.separate(model, state, ws, tool, clock);
-        self.reconstruct(model, state, clock, t0, &mut c);
+        let c = self.phase_b(model, state, ws, tool, clock, t0);
         r.ns.reconstruction = clock.now_ns() - t0;
         r.work.reconstruction = c.ops as u64;
-        self.totals.ticks += 1;
-        self.totals.ops += c.ops as u64;
-        self.totals.max_tick_ops = self.totals.max_tick_ops.max(c.ops);
         (r, c)
     }
 
@@ -318,7 +321,21 @@ impl Cutter {
         clock: &mut impl PhaseClock,
     ) -> CutReport {
         let t0 = clock.now_ns();
-        let mut c = self.separate(model, state, ws, tool, clock);
+        self.phase_b(model, state, ws, tool, clock, t0)
+    }
+
+    /// Separation, then one reconstruction cycle; `t0` is when phase (b)
+    /// began on `clock` (the time budget counts from it).
+    fn phase_b(
+        &mut self,
+        model: &mut Model,
+        state: &mut State,
+        ws: &Workspace,
+        tool: Option<(&Tool, ToolMode)>,
+        clock: &mut impl PhaseClock,
+        t0: u64,
+    ) -> CutReport {
+        let mut c = self.separate(model, state, ws, tool);
         self.reconstruct(model, state, clock, t0, &mut c);
         self.totals.ticks += 1;
         self.totals.ops += c.ops as u64;
@@ -420,6 +437,31 @@ impl Cutter {
             fb.contacts += 1;
         }
         fb
+    }
+
+    /// The lane of element `e`, which is in the model (alive, and
+    /// written by the commit of the cycle that made it).
+    pub(crate) fn placed(&self, e: u32) -> LaneRef {
+        match self.home[e as usize] {
+            Home::Placed(at) => at,
+            h => unreachable!("element {e} is not in the model: {h:?}"),
+        }
+    }
+
+    /// Starts a round of [`Cutter::first_visit`].
+    pub(crate) fn new_visit_round(&mut self) {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.point_stamp.fill(0);
+            self.stamp = 1;
+        }
+    }
+
+    /// True the first time lattice point `i` is visited this round.
+    pub(crate) fn first_visit(&mut self, i: usize) -> bool {
+        let first = self.point_stamp[i] != self.stamp;
+        self.point_stamp[i] = self.stamp;
+        first
     }
 
     pub(crate) fn voxel_index(&self, p: [u32; 3]) -> usize {

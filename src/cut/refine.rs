@@ -99,29 +99,27 @@ pub(crate) struct Selected {
     chosen: u8,
     old_mask: u8,
     fit: Fit,
+    /// Its temporary midpoints: `Scratch::temp[temp.0..temp.1]`.
+    temp: (u32, u32),
 }
+
+/// Room for temporary midpoints per cycle (27 per element refined).
+const TEMP_POINTS: usize = 1 << 16;
 
 /// Reserved scratch of a cycle.
 #[derive(Debug, Clone)]
 pub(crate) struct Scratch {
     selected: Vec<Selected>,
-    /// Temporary midpoints (point indices) not yet vertex points.
+    /// Temporary midpoints (point indices) that were not vertex points.
     temp: Vec<u32>,
-    /// Warm-start rotation of new children.
-    rotations: Vec<(u32, [f32; 4])>,
 }
 
 impl Scratch {
     pub fn new(elements: usize) -> Self {
         Self {
             selected: Vec::with_capacity(elements),
-            temp: Vec::with_capacity(1 << 16),
-            rotations: Vec::with_capacity(elements),
+            temp: Vec::with_capacity(TEMP_POINTS),
         }
-    }
-
-    pub fn rotation_of(&self, e: u32) -> Option<[f32; 4]> {
-        self.rotations.iter().find(|r| r.0 == e).map(|r| r.1)
     }
 }
 
@@ -142,14 +140,16 @@ impl Cutter {
     ) {
         self.scratch.selected.clear();
         self.scratch.temp.clear();
-        self.scratch.rotations.clear();
         let budget = self.params.budget;
         // Phase 1, in increasing level.
         'levels: for l in 1..=self.max_level {
             let n = self.queue.levels[l as usize].len();
             for _ in 0..n {
+                // The scratch of temporary midpoints bounds a cycle too
+                // (`TEMP_POINTS / 27` elements); what is left waits.
                 if c.ops >= budget.ops
                     || budget.ns.is_some_and(|ns| clock.now_ns() - t0 >= ns)
+                    || self.scratch.temp.len() + 27 > self.scratch.temp.capacity()
                     || !self.room_for_one(model, c)
                 {
                     break 'levels;
@@ -219,8 +219,8 @@ impl Cutter {
             self.scratch.temp.truncate(t_start);
             return;
         }
-        let fit = self.fit(model, state, e);
-        let rot = model.lane_rotation(state, self.lane[ei]);
+        let fit = self.fit(state, e);
+        let rot = model.lane_rotation(state, self.placed(e));
         let pvox = self.voxels_of(e) as f64;
         let child_vox = if l == 1 { 1u64 } else { 1u64 << (3 * (l - 1)) };
         let mut given = 0f64;
@@ -238,15 +238,11 @@ impl Cutter {
             self.material.push(self.material[ei]);
             self.mass.push(m);
             self.alive.push(true);
-            self.lane.push(crate::model::LaneRef {
-                batch: u32::MAX,
-                lane: 0,
-            });
+            self.home.push(super::Home::New(rot));
             self.vstart.push(self.vpool.len() as u32);
             self.vlen.push(0);
             self.vroom.push(0);
             self.lut.layer_mut(l as u8 - 1).set(cb, id);
-            self.scratch.rotations.push((id, rot));
             // Children wait for the next cycle.
             self.queue.push(id, l as u8 - 1);
             c.children += 1;
@@ -267,6 +263,7 @@ impl Cutter {
             chosen,
             old_mask: mask,
             fit,
+            temp: (t_start as u32, self.scratch.temp.len() as u32),
         });
     }
 
@@ -337,7 +334,7 @@ impl Cutter {
     }
 
     /// The affine fit of element `e`'s deformation.
-    fn fit(&self, model: &Model, state: &State, e: u32) -> Fit {
+    fn fit(&self, state: &State, e: u32) -> Fit {
         let h = self.voxel_size;
         let vs = self.verts(e);
         let n = vs.len() as f64;
@@ -370,7 +367,6 @@ impl Cutter {
                 }
             }
         }
-        let _ = model;
         let inv = inverse(&s);
         let mul = |a: &[[f64; 3]; 3]| {
             let mut o = [[0f64; 3]; 3];
@@ -420,18 +416,15 @@ impl Cutter {
         } else {
             crate::layout::corner_bits_of(left)
         };
-        let mut fresh = [[0u32; 3]; 27];
+        let mut fresh = [0u32; 27];
         let mut nfresh = 0;
-        for k in 0..27u32 {
-            let q = [k % 3, (k / 3) % 3, k / 9];
-            let p = [0, 1, 2].map(|a| origin[a] + q[a] * h);
-            if (0..3).any(|a| p[a] >= self.lattice[a]) {
-                continue;
-            }
-            let i = self.point_index(p);
+        for t in s.temp.0..s.temp.1 {
+            let i = self.scratch.temp[t as usize] as usize;
             if self.point[i] {
-                continue;
+                continue; // a neighbour's phase 2 made it a point already
             }
+            let p = self.point_of(i);
+            let q = [0, 1, 2].map(|a| (p[a] - origin[a]) / h);
             let of_child = (0..8u32).any(|o| {
                 s.chosen & (1 << o) != 0
                     && (0..3).all(|a| {
@@ -439,9 +432,9 @@ impl Cutter {
                         q[a] == lo || q[a] == lo + 1
                     })
             });
-            if of_child || corners & (1 << k) != 0 {
+            if of_child || corners & (1 << (q[0] + 3 * q[1] + 9 * q[2])) != 0 {
                 self.point[i] = true;
-                fresh[nfresh] = p;
+                fresh[nfresh] = i as u32;
                 nfresh += 1;
             }
         }
@@ -458,13 +451,17 @@ impl Cutter {
             }
         }
         self.mark_dirty(s.e);
-        // New points: shared by every element around them, by group.
+        // The new points, then every other vertex point on the children's
+        // closed boundaries, each shared by the elements around it, by
+        // group; each point once, though siblings share faces.
         let hh = self.voxel_size;
-        for k in 0..nfresh {
-            let p = fresh[k];
+        self.new_visit_round();
+        for &i in &fresh[..nfresh] {
+            let i = i as usize;
+            self.first_visit(i);
+            let p = self.point_of(i);
             self.resolve_point(model, state, p, Some(s.fit.at(p, hh)))?;
         }
-        // Children: every vertex point on their closed boundary.
         for o in 0..8u32 {
             if s.chosen & (1 << o) == 0 {
                 continue;
@@ -472,14 +469,19 @@ impl Cutter {
             let lo = [0, 1, 2].map(|a| origin[a] + octant_offset(o)[a] * h);
             for z in 0..=h {
                 for y in 0..=h {
-                    for x in 0..=h {
-                        let on_face = [x, y, z].iter().any(|&t| t == 0 || t == h);
-                        if !on_face {
+                    // Inside the box only the two x faces are boundary.
+                    let step = if y == 0 || y == h || z == 0 || z == h {
+                        1
+                    } else {
+                        h
+                    };
+                    for x in (0..=h).step_by(step as usize) {
+                        let p = [lo[0] + x, lo[1] + y, lo[2] + z];
+                        if (0..3).any(|a| p[a] >= self.lattice[a]) {
                             continue;
                         }
-                        let p = [lo[0] + x, lo[1] + y, lo[2] + z];
-                        if (0..3).all(|a| p[a] < self.lattice[a]) && self.point[self.point_index(p)]
-                        {
+                        let i = self.point_index(p);
+                        if self.point[i] && self.first_visit(i) {
                             self.resolve_point(model, state, p, Some(s.fit.at(p, hh)))?;
                         }
                     }

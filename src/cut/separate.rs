@@ -24,7 +24,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{CutReport, Cutter, ToolMode};
-use crate::model::{LaneRef, Model, PhaseClock, State, Tool, Workspace};
+use crate::model::{LaneRef, Model, State, Tool, Workspace};
 
 /// Squared distance from `x` to the segment `[a, b]`.
 pub(crate) fn dist2_to_segment(x: [f32; 3], a: [f32; 3], b: [f32; 3]) -> f32 {
@@ -82,15 +82,10 @@ impl Cutter {
         state: &mut State,
         ws: &Workspace,
         tool: Option<(&Tool, ToolMode)>,
-        _clock: &mut impl PhaseClock,
     ) -> CutReport {
         let mut c = CutReport::default();
         self.touched_points.clear();
-        self.stamp = self.stamp.wrapping_add(1);
-        if self.stamp == 0 {
-            self.point_stamp.fill(0);
-            self.stamp = 1;
-        }
+        self.new_visit_round();
         let blade = tool.filter(|(_, m)| *m == ToolMode::Blade).map(|(t, _)| t);
         if blade.is_none() {
             self.blade_prev = None;
@@ -148,11 +143,10 @@ impl Cutter {
             q[v] += k >> 1;
             let pi = self.point_index(q);
             self.rel_point[pi] = true;
-            if self.point_stamp[pi] != self.stamp {
-                self.point_stamp[pi] = self.stamp;
-                if self.touched_points.len() < self.touched_points.capacity() {
-                    self.touched_points.push(pi as u32);
-                }
+            // Each point at most once a round: the list's room (one per
+            // lattice point) always suffices.
+            if self.first_visit(pi) {
+                self.touched_points.push(pi as u32);
             }
         }
     }
@@ -218,7 +212,7 @@ impl Cutter {
                         if self.level[n as usize] != 0 {
                             continue;
                         }
-                        let fb = self.corner_forces(model, ws, self.lane[n as usize]);
+                        let fb = self.corner_forces(model, ws, self.placed(n));
                         let (f_lo, f_hi) = if up { (&fa, &fb) } else { (&fb, &fa) };
                         let bit = 1usize << axis;
                         let mut t = 0f32;
@@ -244,7 +238,7 @@ impl Cutter {
     /// Deformed centre of voxel `p`: the mean of its element's vertices
     /// for a level-0 element; for a larger one the rest centre moved by
     /// the element's mean displacement.
-    fn centre(&self, model: &Model, state: &State, p: [u32; 3]) -> [f64; 3] {
+    fn centre(&self, state: &State, p: [u32; 3]) -> [f64; 3] {
         let h = self.voxel_size;
         let rest = p.map(|x| (x as f64 + 0.5) * h);
         let Some(e) = self.element_at(p) else {
@@ -258,7 +252,6 @@ impl Cutter {
                 mean_u[k] += state.u[k][v as usize] as f64 / n;
             }
         }
-        let _ = model;
         [0, 1, 2].map(|k| rest[k] + mean_u[k])
     }
 
@@ -302,7 +295,7 @@ impl Cutter {
                     if self.cells[self.voxel_index(p)] == 0 {
                         continue;
                     }
-                    let cp = self.centre(model, state, p);
+                    let cp = self.centre(state, p);
                     for axis in 0..3 {
                         let mut q = p.map(|x| x as i64);
                         q[axis] += 1;
@@ -311,7 +304,7 @@ impl Cutter {
                         {
                             continue;
                         }
-                        let cq = self.centre(model, state, q.map(|x| x as u32));
+                        let cq = self.centre(state, q.map(|x| x as u32));
                         if segment_hits_triangle(cp, cq, a0, b0, b1)
                             || segment_hits_triangle(cp, cq, a0, b1, a1)
                         {

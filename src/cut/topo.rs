@@ -4,10 +4,10 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use super::{CutParams, Cutter, Grasp, refine};
+use super::{CutParams, Cutter, Grasp, Home, refine};
 use crate::config::{Anchor, Material};
 use crate::layout::{Layout, octant};
-use crate::model::{Full, LaneRef, Model, RestElement, State};
+use crate::model::{Full, Model, RestElement, State};
 
 /// Momentum of the vertices an edit touches, before it touched them, so
 /// that the change can be undone exactly afterwards.
@@ -103,11 +103,11 @@ pub(super) fn build(
         fixed.push(layout.is_fixed(lv));
     }
 
-    let mut lane = vec![LaneRef { batch: 0, lane: 0 }; ne];
+    let mut home = Vec::with_capacity(ecap);
+    home.resize(ne, Home::Retired);
     for (e, at) in model.lanes() {
-        lane[e as usize] = at;
+        home[e as usize] = Home::Placed(at);
     }
-    lane.reserve_exact(ecap - ne);
 
     let pairs: usize = (0..ne as u32).map(|e| layout.vertices(e).len()).sum();
     let mut vpool = Vec::with_capacity(2 * pairs + (ecap - ne) * 24 + 4096);
@@ -118,9 +118,8 @@ pub(super) fn build(
         vlen.push(layout.vertices(e).len() as u32);
         vpool.extend(layout.vertices(e).iter().map(|&v| model_of[v as usize]));
     }
-    let vroom = vlen.clone();
-    let mut vroom = vroom;
-    vroom.reserve_exact(ecap - ne);
+    let mut vroom = Vec::with_capacity(ecap);
+    vroom.extend_from_slice(&vlen);
 
     let with_cap = |v: Vec<u8>| {
         let mut v = v;
@@ -154,7 +153,7 @@ pub(super) fn build(
         material: with_cap((0..ne as u32).map(|e| layout.material(e)).collect()),
         mass,
         alive,
-        lane,
+        home,
         vstart,
         vlen,
         vroom,
@@ -164,7 +163,7 @@ pub(super) fn build(
         queue: refine::Queue::new(layout.max_level(), ecap),
         dirty: Vec::with_capacity(ecap),
         is_dirty: vec![false; ecap],
-        touched_points: Vec::with_capacity(1 << 16),
+        touched_points: Vec::with_capacity(npts),
         point_stamp: vec![0; npts],
         stamp: 0,
         momentum: MomentumLedger {
@@ -460,16 +459,19 @@ impl Cutter {
             i += 1;
             let ei = e as usize;
             self.is_dirty[ei] = false;
-            let keep =
-                (ei < self.lane.len() && self.lane[ei].batch != u32::MAX).then(|| self.lane[ei]);
+            let (keep, rotation) = match self.home[ei] {
+                Home::Placed(at) => (Some(at), model.lane_rotation(state, at)),
+                Home::New(rotation) => (None, rotation),
+                Home::Retired => continue,
+            };
             if !self.alive[ei] {
                 if let Some(at) = keep {
                     for v in model.lane_vertices(at) {
                         self.momentum.touch(model, state, v);
                     }
                     model.vacate(state, at);
-                    self.lane[ei].batch = u32::MAX;
                 }
+                self.home[ei] = Home::Retired;
                 continue;
             }
             let n = self.vlen[ei] as usize;
@@ -485,12 +487,6 @@ impl Cutter {
                 }
             }
             let l = self.level[ei] as u32;
-            let rotation = keep.map_or([1.0, 0.0, 0.0, 0.0], |at| model.lane_rotation(state, at));
-            let rotation = if keep.is_none() {
-                self.scratch.rotation_of(e).unwrap_or(rotation)
-            } else {
-                rotation
-            };
             let el = RestElement {
                 element: e,
                 vertices: &self.vpool[self.vstart[ei] as usize..self.vstart[ei] as usize + n],
@@ -501,12 +497,7 @@ impl Cutter {
                 material: self.materials[self.material[ei] as usize],
                 rotation,
             };
-            let at = model.place(state, &el, keep)?;
-            if ei < self.lane.len() {
-                self.lane[ei] = at;
-            } else {
-                self.lane.push(at);
-            }
+            self.home[ei] = Home::Placed(model.place(state, &el, keep)?);
             for j in 0..n {
                 let v = self.vpool[self.vstart[ei] as usize + j];
                 self.momentum.touch(model, state, v);

@@ -91,11 +91,6 @@ impl Model {
         self.lane_element[at.batch as usize * LANES + at.lane as usize]
     }
 
-    /// Mass of the element in lane `at`, kg, as the kernels use it.
-    pub fn lane_mass(&self, at: LaneRef) -> f32 {
-        self.element_mass[at.batch as usize * LANES + at.lane as usize]
-    }
-
     /// Every element's lane, as `(element, lane)`.
     pub fn lanes(&self) -> impl Iterator<Item = (u32, LaneRef)> + '_ {
         (0..self.batches.len() * LANES).filter_map(|bl| {
@@ -428,21 +423,5 @@ impl Model {
             }
         }
         Some(peak)
-    }
-
-    /// Number of elements a vertex belongs to.
-    pub fn vertex_degree(&self, v: usize) -> usize {
-        (self.inc_end[v] - self.inc_start[v]) as usize
-    }
-
-    /// Vertices made by topology change and vertices summed again after
-    /// the made batches.
-    pub fn deferred_count(&self) -> usize {
-        self.deferred.len()
-    }
-
-    /// Batches made by topology change.
-    pub fn made_batches(&self) -> usize {
-        self.batches.len() - self.static_batches
     }
 }

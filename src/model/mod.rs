@@ -212,10 +212,6 @@ impl Model {
     pub fn vertex_capacity(&self) -> usize {
         self.nv_cap
     }
-    /// Batches the model has room for.
-    pub fn batch_capacity(&self) -> usize {
-        self.batch_cap
-    }
     /// Number of batches (of [`LANES`] elements).
     pub fn batch_count(&self) -> usize {
         self.batches.len()
