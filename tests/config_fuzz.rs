@@ -10,19 +10,8 @@ use std::path::Path;
 use grm::config;
 use grm::layout::{self, BuildOptions};
 
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
+mod common;
+use common::Rng;
 
 const TOKENS: &[&str] = &[
     "(", ")", "[", "]", ",", ":", "-", "0", "1e999", "NaN", "\"", "Some(", "None", "Add(", "x: 1,",

@@ -128,22 +128,8 @@ fn a_blade_stroke_cuts_a_cube_and_the_queue_drains_to_a_level0_surface() {
     assert!(s.cutter.element_count() > start);
 }
 
-/// A small deterministic generator (xorshift), so failures replay.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn f(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn range(&mut self, a: u32, b: u32) -> u32 {
-        a + (self.next() % (b - a) as u64) as u32
-    }
-}
+mod common;
+use common::Rng;
 
 fn random_volume(r: &mut Rng) -> VoxelGrid {
     let dims = [r.range(6, 15), r.range(6, 15), r.range(6, 15)];

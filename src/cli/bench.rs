@@ -136,7 +136,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         for r in &mut runs {
             for s in done..done + block {
                 match scripted {
-                    None => r.step(&tool, s >= WARMUP),
+                    None => r.step(&tool, ToolMode::Push, s >= WARMUP),
                     Some((t, shape)) => {
                         let (p, q) = t.pose_at(s as f64 * scene.params.timestep);
                         let tool = Tool {
@@ -144,7 +144,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                             position: p,
                             orientation: q,
                         };
-                        r.tick(&tool, t.mode, s >= WARMUP)
+                        r.step(&tool, t.mode, s >= WARMUP)
                     }
                 }
             }
@@ -242,31 +242,29 @@ impl Run {
         }
     }
 
-    /// One tick of the cutting scenario.
-    fn tick(&mut self, tool: &Tool, mode: ToolMode, measure: bool) {
-        let cutter = self.cutter.as_mut().expect("a cutter with a trajectory");
-        let (r, _) = cutter.tick(
-            &mut self.model,
-            &mut self.state,
-            &mut self.ws,
-            Some((tool, mode)),
-            &mut self.clock,
-        );
-        if measure {
-            self.ns.add(&r.ns);
-            self.contacts += r.feedback.contacts as u64;
-            self.element_steps += self.model.element_count() as u64;
-        }
-    }
-
-    fn step(&mut self, tool: &Tool, measure: bool) {
-        let r = model::step(
-            &self.model,
-            &mut self.state,
-            &mut self.ws,
-            Some(tool),
-            &mut self.clock,
-        );
+    /// One step with the tool, or with a cutter one tick in the tool's
+    /// `mode`.
+    fn step(&mut self, tool: &Tool, mode: ToolMode, measure: bool) {
+        let r = match self.cutter.as_mut() {
+            Some(cutter) => {
+                cutter
+                    .tick(
+                        &mut self.model,
+                        &mut self.state,
+                        &mut self.ws,
+                        Some((tool, mode)),
+                        &mut self.clock,
+                    )
+                    .0
+            }
+            None => model::step(
+                &self.model,
+                &mut self.state,
+                &mut self.ws,
+                Some(tool),
+                &mut self.clock,
+            ),
+        };
         if measure {
             self.ns.add(&r.ns);
             self.contacts += r.feedback.contacts as u64;

@@ -44,9 +44,11 @@ struct Report {
     drain_ticks: u64,
     /// The last tick that released a face, and the first tick after it
     /// that ended with an empty queue: `ticks_to_drain` apart.
-    last_release_tick: u64,
-    drained_at_tick: u64,
-    ticks_to_drain: u64,
+    /// (`null` when no face was released, or the queue never emptied
+    /// after the last release.)
+    last_release_tick: Option<u64>,
+    drained_at_tick: Option<u64>,
+    ticks_to_drain: Option<u64>,
     drained: bool,
     elements_start: usize,
     elements_end: usize,
@@ -92,13 +94,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let elements_start = cutter.element_count();
     let vertices_start = model.vertex_count();
     let mut clock = WallClock::default();
-    let mut hist = std::collections::BTreeMap::<u32, u64>::new();
+    // Ticks by the operations they did (never more than the budget).
+    let mut hist = vec![0u64; scene.cut.budget.ops as usize + 1];
     let (mut recon_ns, mut recon_max, mut step_ns) = (0u64, 0u64, 0u64);
     let mut max_queue = 0;
     let mut with_recon = 0;
     let mut tick = 0u64;
     let mut drain_ticks = 0;
-    let (mut last_release, mut drained_at) = (0u64, 0u64);
+    let (mut last_release, mut drained_at) = (None, None);
     let progress = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     loop {
         let with_tool = tick < ticks;
@@ -124,13 +127,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             with_tool.then_some((&tool, traj.mode)),
             &mut clock,
         );
-        *hist.entry(c.ops).or_default() += 1;
+        let top = hist.len() - 1;
+        hist[(c.ops as usize).min(top)] += 1;
         if c.released > 0 {
-            last_release = tick;
-            drained_at = u64::MAX;
+            last_release = Some(tick);
+            drained_at = None;
         }
-        if c.queued == 0 && drained_at == u64::MAX {
-            drained_at = tick;
+        if c.queued == 0 && drained_at.is_none() && last_release.is_some() {
+            drained_at = Some(tick);
         }
         recon_ns += r.ns.reconstruction;
         recon_max = recon_max.max(r.ns.reconstruction);
@@ -164,7 +168,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         drain_ticks,
         last_release_tick: last_release,
         drained_at_tick: drained_at,
-        ticks_to_drain: drained_at.saturating_sub(last_release),
+        ticks_to_drain: drained_at.zip(last_release).map(|(d, l)| d - l),
         drained: cutter.queue_len() == 0,
         elements_start,
         elements_end: cutter.element_count(),
@@ -178,7 +182,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         reconstruction_ops: t.ops,
         max_ops_per_tick: t.max_tick_ops,
         ticks_with_reconstruction: with_recon,
-        ops_per_tick: hist.iter().map(|(&k, &v)| [k as u64, v]).collect(),
+        ops_per_tick: (0..hist.len() as u64)
+            .zip(hist.iter().copied())
+            .filter(|&(_, n)| n > 0)
+            .map(|(ops, n)| [ops, n])
+            .collect(),
         max_queue,
         capacity_events: t.capacity_events,
         reconstruction_us_mean: recon_ns as f64 / tick.max(1) as f64 * 1e-3,
@@ -205,9 +213,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             r.drain_ticks,
             if r.drained { "" } else { " (NOT drained)" }
         );
+        let at = |t: Option<u64>| t.map_or("none".to_string(), |t| t.to_string());
         println!(
             "last face released at tick {}, queue empty at tick {} ({} ticks to drain)",
-            r.last_release_tick, r.drained_at_tick, r.ticks_to_drain
+            at(r.last_release_tick),
+            at(r.drained_at_tick),
+            at(r.ticks_to_drain)
         );
         println!(
             "elements {} -> {}, vertices {} -> {}",

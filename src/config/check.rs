@@ -57,6 +57,21 @@ impl Ctx<'_> {
         }
     }
 
+    /// An integer `v` in `lo..=hi`.
+    pub fn int(
+        &self,
+        path: &P,
+        v: i64,
+        (lo, hi): (i64, i64),
+        what: &str,
+    ) -> Result<i64, ConfigError> {
+        if (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.invalid(path, format!("{what} must be in {lo}..={hi}, got {v}")))
+        }
+    }
+
     /// `v` in `lo..=hi` (`lo` itself excluded when `open`).
     pub fn range(
         &self,

@@ -151,24 +151,18 @@ fn cut_params(
     p: &P,
     c: &super::raw::CuttingFile,
 ) -> Result<crate::cut::CutParams, ConfigError> {
-    if !(1..=1_000_000).contains(&c.budget_ops) {
-        return Err(ctx.invalid(
-            &p.k("budget_ops"),
-            format!(
-                "the budget must be in 1..=1000000 operations, got {}",
-                c.budget_ops
-            ),
-        ));
-    }
-    if !(1..=1000).contains(&c.tear_sweep) {
-        return Err(ctx.invalid(
-            &p.k("tear_sweep"),
-            format!(
-                "the tearing sweep must be in 1..=1000 ticks, got {}",
-                c.tear_sweep
-            ),
-        ));
-    }
+    let ops = ctx.int(
+        &p.k("budget_ops"),
+        c.budget_ops,
+        (1, 1_000_000),
+        "the budget (operations)",
+    )?;
+    let sweep = ctx.int(
+        &p.k("tear_sweep"),
+        c.tear_sweep,
+        (1, 1000),
+        "the tearing sweep (ticks)",
+    )?;
     let ns = match c.budget_us {
         None => None,
         Some(us) => Some(
@@ -182,10 +176,10 @@ fn cut_params(
     };
     Ok(crate::cut::CutParams {
         budget: crate::cut::Budget {
-            ops: c.budget_ops as u32,
+            ops: ops as u32,
             ns,
         },
-        tear_sweep: c.tear_sweep as u32,
+        tear_sweep: sweep as u32,
         tearing: c.tearing,
     })
 }
@@ -471,13 +465,12 @@ fn model_params(ctx: &Ctx, p: &P, m: &ModelFile) -> Result<Params, ConfigError> 
         },
     };
     let g = p.k("gravity");
-    let iters = m.rotation_iterations;
-    if !(1..=20).contains(&iters) {
-        return Err(ctx.invalid(
-            &p.k("rotation_iterations"),
-            format!("rotation iterations must be in 1..=20, got {iters}"),
-        ));
-    }
+    let iters = ctx.int(
+        &p.k("rotation_iterations"),
+        m.rotation_iterations,
+        (1, 20),
+        "rotation iterations",
+    )?;
     Ok(Params {
         mode,
         gravity: [
