@@ -90,7 +90,10 @@ fn a_blade_stroke_cuts_a_cube_and_the_queue_drains_to_a_level0_surface() {
         material(1e9),
         [0.0; 3],
         CutParams {
-            budget: Budget { ops: 16, ns: None },
+            budget: Budget {
+                ops: 16,
+                ..Budget::default()
+            },
             tear_sweep: 4,
             tearing: false,
         },
@@ -177,7 +180,7 @@ fn random_volumes_torn_and_cut_keep_every_invariant_after_every_cycle() {
             CutParams {
                 budget: Budget {
                     ops: r.range(2, 12),
-                    ns: None,
+                    ..Budget::default()
                 },
                 tear_sweep: r.range(1, 5),
                 tearing: true,

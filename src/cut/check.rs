@@ -21,7 +21,8 @@ pub struct Check {
     pub mass_error: f64,
     /// No displacement or velocity is NaN or infinite.
     pub finite: bool,
-    /// Every element's lane in the model holds it with its vertices.
+    /// Every element's lane in the model holds it with its vertices (and
+    /// the live-element count is right).
     pub lanes: bool,
     /// At every vertex point, the elements around it have a vertex there;
     /// elements of one group share it, different groups do not.
@@ -100,7 +101,8 @@ impl Cutter {
         let finite =
             (0..nv).all(|v| (0..3).all(|c| state.u[c][v].is_finite() && state.v[c][v].is_finite()));
 
-        let mut lanes = self.element_count() == model.element_count();
+        let mut lanes = self.element_count() == model.element_count()
+            && self.alive_count == self.alive.iter().filter(|&&a| a).count();
         for e in 0..self.level.len() as u32 {
             if !self.alive[e as usize] {
                 continue;

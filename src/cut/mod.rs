@@ -61,13 +61,22 @@ pub enum ToolMode {
 pub struct Budget {
     /// Element operations (an element checked or rebuilt, a child made).
     pub ops: u32,
-    /// Time on the tick's clock, ns, when given.
+    /// Time on the tick's clock, ns, when given. An operation is started
+    /// only when the longest one seen this cycle (at first,
+    /// [`Budget::op_ns`]) would still end within it.
     pub ns: Option<u64>,
+    /// What one operation is expected to take at most, ns, before one has
+    /// been timed this cycle (used with `ns` only).
+    pub op_ns: u64,
 }
 
 impl Default for Budget {
     fn default() -> Self {
-        Self { ops: 64, ns: None }
+        Self {
+            ops: 64,
+            ns: None,
+            op_ns: 0,
+        }
     }
 }
 
@@ -84,8 +93,11 @@ pub struct CapacityEvent {
 pub struct CutReport {
     /// Voxel faces released this tick (tearing + blade).
     pub released: u32,
-    /// Of those, by tearing.
+    /// Faces found torn this tick (released now, or waiting).
     pub torn: u32,
+    /// Faces waiting to be released after the tick (over the face
+    /// budget).
+    pub pending: u32,
     /// Vertex copies made this tick by vertex release.
     pub splits: u32,
     /// Reconstruction operations done this tick.
@@ -96,6 +108,8 @@ pub struct CutReport {
     pub queued: u32,
     /// Level-0 lanes screened for tearing.
     pub screened: u32,
+    /// Tissue voxels the blade's sweep examined.
+    pub swept: u32,
     /// Set when room ran out this tick.
     pub full: Option<Full>,
 }
@@ -149,6 +163,13 @@ impl Default for CutParams {
 /// with a margin).
 const HEADROOM_VERTICES: usize = 256;
 const HEADROOM_LIST: usize = 4096;
+/// Room for faces waiting to be released; past it a face is released at
+/// once, over the budget.
+pub(crate) const PENDING_FACES: usize = 1 << 16;
+/// Bit of `released` that marks a pending face of axis 0 (1 and 2 above).
+pub(crate) const PENDING: u8 = 1 << 3;
+/// Voxels of the blade's box whose centres are cached per tick.
+pub(crate) const BLADE_BOX: usize = 1 << 16;
 
 /// The topology of a model under cutting, and its work queues. Built once
 /// from the layout the model was built from.
@@ -163,6 +184,10 @@ pub struct Cutter {
     pub(crate) cells: Vec<u8>,
     /// Per voxel: bit `a` set when the face towards `+a` is released.
     pub(crate) released: Vec<u8>,
+    /// Faces found crossed or torn but not yet released (over the tick's
+    /// face budget), oldest first, as `voxel index << 2 | axis`; bit
+    /// `PENDING << axis` of `released` marks them.
+    pub(crate) pending: std::collections::VecDeque<u32>,
     /// Per lattice point: a vertex point (a corner of some element).
     pub(crate) point: Vec<bool>,
     /// Per lattice point: a corner of a released face.
@@ -178,6 +203,8 @@ pub struct Cutter {
     pub(crate) material: Vec<u8>,
     pub(crate) mass: Vec<f64>,
     pub(crate) alive: Vec<bool>,
+    /// How many of `alive` are true.
+    pub(crate) alive_count: usize,
     pub(crate) home: Vec<Home>,
     /// Element `e`'s vertices: `vpool[vstart[e]..vstart[e] + vlen[e]]`,
     /// room up to `vroom[e]` entries.
@@ -199,6 +226,16 @@ pub struct Cutter {
     pub(crate) scratch: refine::Scratch,
     pub(crate) sweep_batch: usize,
     pub(crate) blade_prev: Option<([f32; 3], [f32; 3])>,
+    /// Deformed voxel centres of the blade's box, each computed once
+    /// (reserved for [`BLADE_BOX`] voxels; a larger box computes them as
+    /// it goes).
+    pub(crate) blade_centres: Vec<[f64; 3]>,
+    /// Per element: the sweep round its mean displacement was last
+    /// computed in, and that mean (so a coarse element's is computed once
+    /// per sweep, not once per voxel).
+    pub(crate) mean_round: Vec<u32>,
+    pub(crate) mean_u: Vec<[f64; 3]>,
+    pub(crate) sweep_round: u32,
     pub(crate) grasp: Grasp,
     pub(crate) totals: CutTotals,
     pub(crate) stopped: bool,
@@ -260,6 +297,11 @@ impl Cutter {
         self.queue.len()
     }
 
+    /// Faces found crossed or torn and waiting to be released.
+    pub fn pending_faces(&self) -> usize {
+        self.pending.len()
+    }
+
     /// Elements waiting for reconstruction, per level (index = level).
     pub fn queue_by_level(&self) -> impl Iterator<Item = usize> + '_ {
         self.queue.by_level()
@@ -267,7 +309,7 @@ impl Cutter {
 
     /// Elements now (alive).
     pub fn element_count(&self) -> usize {
-        self.alive.iter().filter(|&&a| a).count()
+        self.alive_count
     }
 
     /// True when the cutter has stopped for want of room.
@@ -287,8 +329,8 @@ impl Cutter {
 
     /// One tick: the model step ([`crate::model::step`]), the tool's mode
     /// (grasp), then phase (b): separation (tearing, the blade) with
-    /// vertex release, and one reconstruction cycle within the budget,
-    /// timed as the reconstruction phase. Allocates nothing.
+    /// vertex release, and one reconstruction cycle within the scene's
+    /// budget, timed as the reconstruction phase. Allocates nothing.
     pub fn tick(
         &mut self,
         model: &mut Model,
@@ -300,11 +342,12 @@ impl Cutter {
         let push = tool.filter(|(_, m)| *m != ToolMode::Grasp).map(|(t, _)| t);
         let mut r = crate::model::step(model, state, ws, push, clock);
         let t0 = clock.now_ns();
-        match tool {
-            Some((t, ToolMode::Grasp)) => r.feedback = self.hold(model, state, ws, t),
-            _ => self.grasp.active = false,
+        let (held, mut c) = self.separate_tick(model, state, ws, tool);
+        if let Some(fb) = held {
+            r.feedback = fb;
         }
-        let c = self.phase_b(model, state, ws, tool, clock, t0);
+        self.release_tick(model, state, u32::MAX, &mut c);
+        self.reconstruct_tick(model, state, clock, t0, self.params.budget, &mut c);
         r.ns.reconstruction = clock.now_ns() - t0;
         r.work.reconstruction = c.ops as u64;
         (r, c)
@@ -321,26 +364,65 @@ impl Cutter {
         clock: &mut impl PhaseClock,
     ) -> CutReport {
         let t0 = clock.now_ns();
-        self.phase_b(model, state, ws, tool, clock, t0)
+        let (_, mut c) = self.separate_tick(model, state, ws, tool);
+        self.release_tick(model, state, u32::MAX, &mut c);
+        self.reconstruct_tick(model, state, clock, t0, self.params.budget, &mut c);
+        c
     }
 
-    /// Separation, then one reconstruction cycle; `t0` is when phase (b)
-    /// began on `clock` (the time budget counts from it).
-    fn phase_b(
+    /// Phase (b)'s finding, after the tick's last model step: the grasp
+    /// (whose feedback, the elastic force on the held vertices, is
+    /// returned in grasp mode), then tearing on the forces in `ws` and the
+    /// blade's sweep. The faces found wait in a queue (see
+    /// [`Cutter::pending_faces`]) for [`Cutter::release_tick`]; a
+    /// real-time loop looks at its clock in between. Allocates nothing.
+    pub fn separate_tick(
         &mut self,
         model: &mut Model,
         state: &mut State,
         ws: &Workspace,
         tool: Option<(&Tool, ToolMode)>,
+    ) -> (Option<crate::model::Feedback>, CutReport) {
+        let held = match tool {
+            Some((t, ToolMode::Grasp)) => Some(self.hold(model, state, ws, t)),
+            _ => {
+                self.grasp.active = false;
+                None
+            }
+        };
+        (held, self.find(model, state, ws, tool))
+    }
+
+    /// Phase (b)'s releasing: up to `faces` of the waiting faces, oldest
+    /// first (`u32::MAX`: all), with vertex release where they were
+    /// released, added to this tick's report `c`. Allocates nothing.
+    pub fn release_tick(
+        &mut self,
+        model: &mut Model,
+        state: &mut State,
+        faces: u32,
+        c: &mut CutReport,
+    ) {
+        self.release_faces(model, state, faces, c);
+    }
+
+    /// The second half of phase (b): one reconstruction cycle within
+    /// `budget` (its time, when given, counted on `clock` from `t0`), added
+    /// to this tick's report `c`. Ends the cutter's tick. Allocates
+    /// nothing.
+    pub fn reconstruct_tick(
+        &mut self,
+        model: &mut Model,
+        state: &mut State,
         clock: &mut impl PhaseClock,
         t0: u64,
-    ) -> CutReport {
-        let mut c = self.separate(model, state, ws, tool);
-        self.reconstruct(model, state, clock, t0, &mut c);
+        budget: Budget,
+        c: &mut CutReport,
+    ) {
+        self.reconstruct(model, state, clock, t0, budget, c);
         self.totals.ticks += 1;
         self.totals.ops += c.ops as u64;
         self.totals.max_tick_ops = self.totals.max_tick_ops.max(c.ops);
-        c
     }
 
     /// Records that `full` ran out and stops.
@@ -467,6 +549,12 @@ impl Cutter {
     pub(crate) fn voxel_index(&self, p: [u32; 3]) -> usize {
         let [x, y, _] = self.dims;
         p[0] as usize + x as usize * (p[1] as usize + y as usize * p[2] as usize)
+    }
+
+    /// The voxel of index `i` (inverse of `voxel_index`).
+    pub(crate) fn voxel_at(&self, i: usize) -> [u32; 3] {
+        let [x, y, _] = self.dims.map(|d| d as usize);
+        [(i % x) as u32, ((i / x) % y) as u32, (i / (x * y)) as u32]
     }
 
     pub(crate) fn point_index(&self, p: [u32; 3]) -> usize {

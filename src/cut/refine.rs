@@ -128,7 +128,7 @@ fn octant_offset(o: u32) -> [u32; 3] {
 }
 
 impl Cutter {
-    /// One reconstruction cycle within the budget, on top of what
+    /// One reconstruction cycle within `budget`, on top of what
     /// separation did this tick (`c`); `t0` is when phase (b) began.
     pub(crate) fn reconstruct(
         &mut self,
@@ -136,19 +136,33 @@ impl Cutter {
         state: &mut State,
         clock: &mut impl PhaseClock,
         t0: u64,
+        budget: crate::cut::Budget,
         c: &mut CutReport,
     ) {
         self.scratch.selected.clear();
         self.scratch.temp.clear();
-        let budget = self.params.budget;
-        // Phase 1, in increasing level.
+        // Phase 1, in increasing level. With a time budget, an operation
+        // starts only if the longest one so far would still fit.
+        let mut longest = budget.op_ns;
+        let mut last = budget.ns.map(|_| clock.now_ns());
         'levels: for l in 1..=self.max_level {
             let n = self.queue.levels[l as usize].len();
             for _ in 0..n {
+                let late = match (budget.ns, last) {
+                    (Some(ns), Some(prev)) => {
+                        let now = clock.now_ns();
+                        if c.ops > 0 {
+                            longest = longest.max(now - prev);
+                        }
+                        last = Some(now);
+                        now - t0 + longest > ns
+                    }
+                    _ => false,
+                };
                 // The scratch of temporary midpoints bounds a cycle too
                 // (`TEMP_POINTS / 27` elements); what is left waits.
                 if c.ops >= budget.ops
-                    || budget.ns.is_some_and(|ns| clock.now_ns() - t0 >= ns)
+                    || late
                     || self.scratch.temp.len() + 27 > self.scratch.temp.capacity()
                     || !self.room_for_one(model, c)
                 {
@@ -238,6 +252,7 @@ impl Cutter {
             self.material.push(self.material[ei]);
             self.mass.push(m);
             self.alive.push(true);
+            self.alive_count += 1;
             self.home.push(super::Home::New(rot));
             self.vstart.push(self.vpool.len() as u32);
             self.vlen.push(0);
@@ -401,6 +416,7 @@ impl Cutter {
         self.mask[ei] = left;
         if left == 0 {
             self.alive[ei] = false;
+            self.alive_count -= 1;
             self.lut
                 .layer_mut(l as u8)
                 .set(self.block[ei], crate::layout::lut::NONE);

@@ -74,12 +74,12 @@ fn segment_hits_triangle(p: [f64; 3], q: [f64; 3], a: [f64; 3], b: [f64; 3], c: 
 }
 
 impl Cutter {
-    /// Tearing and the blade, then vertex release where faces were
-    /// released.
-    pub(crate) fn separate(
+    /// Finding: tearing and the blade. Every face found goes to the
+    /// pending queue (released by [`Cutter::release_faces`]).
+    pub(crate) fn find(
         &mut self,
         model: &mut Model,
-        state: &mut State,
+        state: &State,
         ws: &Workspace,
         tool: Option<(&Tool, ToolMode)>,
     ) -> CutReport {
@@ -91,7 +91,6 @@ impl Cutter {
             self.blade_prev = None;
         }
         if !self.room_for_one(model, &mut c) {
-            c.queued = self.queue.len() as u32;
             return c;
         }
         if self.params.tearing {
@@ -100,6 +99,23 @@ impl Cutter {
         if let Some(t) = blade {
             self.blade(model, state, t, &mut c);
         }
+        c.pending = self.pending.len() as u32;
+        c
+    }
+
+    /// Releasing: up to `faces` waiting faces, oldest first, then vertex
+    /// release where they were released, on top of this tick's report.
+    pub(crate) fn release_faces(
+        &mut self,
+        model: &mut Model,
+        state: &mut State,
+        faces: u32,
+        c: &mut CutReport,
+    ) {
+        if !self.stopped {
+            self.release_pending(faces, c);
+        }
+        c.pending = self.pending.len() as u32;
         if !self.touched_points.is_empty() {
             self.momentum.begin();
             for k in 0..self.touched_points.len() {
@@ -107,7 +123,7 @@ impl Cutter {
                 match self.resolve_point(model, state, p, None) {
                     Ok(n) => c.splits += n,
                     Err(full) => {
-                        self.out_of_room(full, &mut c);
+                        self.out_of_room(full, c);
                         break;
                     }
                 }
@@ -118,13 +134,43 @@ impl Cutter {
                 }
             }
             if let Err(full) = self.commit(model, state) {
-                self.out_of_room(full, &mut c);
+                self.out_of_room(full, c);
             }
         }
         self.totals.separations += c.released as u64;
         self.totals.torn += c.torn as u64;
         self.totals.splits += c.splits as u64;
-        c
+    }
+
+    /// A face found crossed (by the blade) or torn: queued to be
+    /// released (at once only when the queue is full). False when it was
+    /// released or queued already.
+    fn cross(&mut self, p: [u32; 3], axis: usize, c: &mut CutReport) -> bool {
+        let i = self.voxel_index(p);
+        let bits = self.released[i];
+        if bits & ((1 | super::PENDING) << axis) != 0 {
+            return false;
+        }
+        if self.pending.len() >= self.pending.capacity() {
+            self.release(p, axis, c);
+        } else {
+            self.released[i] |= super::PENDING << axis;
+            self.pending.push_back((i as u32) << 2 | axis as u32);
+        }
+        true
+    }
+
+    /// Releases waiting faces, oldest first, while the face budget lasts.
+    fn release_pending(&mut self, faces: u32, c: &mut CutReport) {
+        while c.released < faces {
+            let Some(f) = self.pending.pop_front() else {
+                break;
+            };
+            let (i, axis) = ((f >> 2) as usize, (f & 3) as usize);
+            self.released[i] &= !(super::PENDING << axis);
+            let p = self.voxel_at(i);
+            self.release(p, axis, c);
+        }
     }
 
     /// Releases the face between voxel `p` and `p + e_axis`.
@@ -203,7 +249,8 @@ impl Cutter {
                         }
                         let q = q.map(|x| x as u32);
                         let lo = if up { p } else { q };
-                        if self.released[self.voxel_index(lo)] & (1 << axis) != 0 {
+                        if self.released[self.voxel_index(lo)] & ((1 | super::PENDING) << axis) != 0
+                        {
                             continue;
                         }
                         let Some(n) = self.element_at(q) else {
@@ -225,14 +272,32 @@ impl Cutter {
                         }
                         let thr_b = self.materials[self.material[n as usize] as usize]
                             .separation_threshold as f32;
-                        if t > thr_a.min(thr_b) {
-                            self.release(lo, axis, c);
+                        if t > thr_a.min(thr_b) && self.cross(lo, axis, c) {
                             c.torn += 1;
                         }
                     }
                 }
             }
         }
+    }
+
+    /// The mean displacement of element `e`'s vertices, computed once per
+    /// sweep round.
+    fn mean_displacement(&mut self, state: &State, e: u32) -> [f64; 3] {
+        let ei = e as usize;
+        if self.mean_round[ei] != self.sweep_round {
+            let vs = self.verts(e);
+            let n = vs.len() as f64;
+            let mut mean_u = [0f64; 3];
+            for &v in vs {
+                for k in 0..3 {
+                    mean_u[k] += state.u[k][v as usize] as f64 / n;
+                }
+            }
+            self.mean_u[ei] = mean_u;
+            self.mean_round[ei] = self.sweep_round;
+        }
+        self.mean_u[ei]
     }
 
     /// Deformed centre of voxel `p`: the mean of its element's vertices
@@ -286,8 +351,68 @@ impl Cutter {
         let v0 = [0, 1, 2].map(|k| ((qlo[k] / h).floor() as i64 - 1).max(0) as u32);
         let v1 = [0, 1, 2]
             .map(|k| ((qhi[k] / h).ceil() as i64 + 1).clamp(0, self.dims[k] as i64) as u32);
+        if a0 == a1 && b0 == b1 {
+            return; // the edge did not move: it swept nothing
+        }
         let f = |p: [f32; 3]| p.map(|x| x as f64);
         let (a0, b0, a1, b1) = (f(a0), f(b0), f(a1), f(b1));
+        // A segment can cross a triangle only if its ends are not strictly
+        // on one side of the triangle's plane: a cheap exact filter before
+        // the full test.
+        let plane = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
+            let (u, v) = (
+                [0, 1, 2].map(|k| b[k] - a[k]),
+                [0, 1, 2].map(|k| c[k] - a[k]),
+            );
+            let n = [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ];
+            (n, n[0] * a[0] + n[1] * a[1] + n[2] * a[2])
+        };
+        let planes = [plane(a0, b0, b1), plane(a0, b1, a1)];
+        let side =
+            |(n, d): ([f64; 3], f64), x: [f64; 3]| n[0] * x[0] + n[1] * x[1] + n[2] * x[2] - d;
+        let apart =
+            |k: usize, p: [f64; 3], q: [f64; 3]| side(planes[k], p) * side(planes[k], q) > 0.0;
+        // Each voxel's deformed centre once: the box's centres first (when
+        // the box fits the scratch), then the dual edges out of each voxel.
+        let n = [0, 1, 2].map(|k| (v1[k] - v0[k]) as usize);
+        let cached = n[0] * n[1] * n[2] <= self.blade_centres.capacity();
+        self.blade_centres.clear();
+        if cached {
+            self.sweep_round = self.sweep_round.wrapping_add(1);
+            if self.sweep_round == 0 {
+                self.mean_round.fill(0);
+                self.sweep_round = 1;
+            }
+            let h = self.voxel_size;
+            for z in v0[2]..v1[2] {
+                for y in v0[1]..v1[1] {
+                    for x in v0[0]..v1[0] {
+                        let p = [x, y, z];
+                        let rest = p.map(|x| (x as f64 + 0.5) * h);
+                        let c = match self.element_at(p) {
+                            None => rest,
+                            Some(e) => {
+                                let u = self.mean_displacement(state, e);
+                                [0, 1, 2].map(|k| rest[k] + u[k])
+                            }
+                        };
+                        self.blade_centres.push(c);
+                    }
+                }
+            }
+        }
+        let at = |s: &Self, p: [u32; 3]| -> [f64; 3] {
+            if cached && (0..3).all(|k| p[k] < v1[k]) {
+                let i = [0, 1, 2].map(|k| (p[k] - v0[k]) as usize);
+                s.blade_centres[(i[2] * n[1] + i[1]) * n[0] + i[0]]
+            } else {
+                s.centre(state, p)
+            }
+        };
         for z in v0[2]..v1[2] {
             for y in v0[1]..v1[1] {
                 for x in v0[0]..v1[0] {
@@ -295,20 +420,22 @@ impl Cutter {
                     if self.cells[self.voxel_index(p)] == 0 {
                         continue;
                     }
-                    let cp = self.centre(state, p);
+                    c.swept += 1;
+                    let cp = at(self, p);
                     for axis in 0..3 {
                         let mut q = p.map(|x| x as i64);
                         q[axis] += 1;
                         if !self.occupied(q)
-                            || self.released[self.voxel_index(p)] & (1 << axis) != 0
+                            || self.released[self.voxel_index(p)] & ((1 | super::PENDING) << axis)
+                                != 0
                         {
                             continue;
                         }
-                        let cq = self.centre(state, q.map(|x| x as u32));
-                        if segment_hits_triangle(cp, cq, a0, b0, b1)
-                            || segment_hits_triangle(cp, cq, a0, b1, a1)
+                        let cq = at(self, q.map(|x| x as u32));
+                        if !apart(0, cp, cq) && segment_hits_triangle(cp, cq, a0, b0, b1)
+                            || !apart(1, cp, cq) && segment_hits_triangle(cp, cq, a0, b1, a1)
                         {
-                            self.release(p, axis, c);
+                            self.cross(p, axis, c);
                         }
                     }
                 }
