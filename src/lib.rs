@@ -13,6 +13,8 @@
 //!   tool, and the step as the paper's five timed phases.
 //! - [`cut`]: cutting and tearing — face connections, vertex release,
 //!   and the amortized two-scan reconstruction under a work budget.
+//! - [`rt`]: the real-time loop — fixed rate, deadline budget and its
+//!   planner, per-tick stats, the virtual clock, record and replay.
 //!
 //! Data sits apart from the algorithms over it: a [`layout::Layout`] is
 //! plain data built once by [`layout::build`]; later stages (the elastic
@@ -35,4 +37,5 @@ pub mod config;
 pub mod cut;
 pub mod layout;
 pub mod model;
+pub mod rt;
 pub mod volume;

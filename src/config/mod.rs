@@ -25,6 +25,17 @@ pub const DEFAULT_SCENE: &str = include_str!("../../configs/scenes/organ.ron");
 /// How the embedded default scene is named in messages.
 pub const DEFAULT_SCENE_NAME: &str = "<embedded organ.ron>";
 
+/// The scene of the embedded real-time demo (`grm run` with no scene): a
+/// slab of tissue (`configs/scenes/block.ron`).
+pub const DEMO_SCENE: &str = include_str!("../../configs/scenes/block.ron");
+/// How the demo scene is named in messages.
+pub const DEMO_SCENE_NAME: &str = "<embedded block.ron>";
+/// The demo's tool: a scalpel pressing in and cutting a flap
+/// (`configs/trajectories/demo-block.ron`).
+pub const DEMO_TRAJECTORY: &str = include_str!("../../configs/trajectories/demo-block.ron");
+/// How the demo trajectory is named in messages.
+pub const DEMO_TRAJECTORY_NAME: &str = "<embedded demo-block.ron>";
+
 /// A checked scene: nothing in it can be invalid.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -48,6 +59,8 @@ pub struct Scene {
     pub tool: crate::model::ToolShape,
     /// Cutting and reconstruction tunables.
     pub cut: crate::cut::CutParams,
+    /// The real-time loop's tunables and the virtual clock's costs.
+    pub realtime: crate::rt::RtParams,
 }
 
 /// Checked material constants.
@@ -107,6 +120,20 @@ pub fn load(path: &Path) -> Result<Scene, ConfigError> {
 pub fn default_scene() -> Scene {
     parse(DEFAULT_SCENE, Path::new(DEFAULT_SCENE_NAME), None)
         .expect("the embedded default scene is valid (checked by a test)")
+}
+
+/// The embedded demo's scene and trajectory.
+pub fn demo() -> (Scene, trajectory::Trajectory) {
+    let mut scene = parse(DEMO_SCENE, Path::new(DEMO_SCENE_NAME), None)
+        .expect("the embedded demo scene is valid (checked by a test)");
+    scene.name = "block (embedded demo)".into();
+    let traj = trajectory::parse(
+        DEMO_TRAJECTORY,
+        Path::new(DEMO_TRAJECTORY_NAME),
+        scene.grid.voxel_size(),
+    )
+    .expect("the embedded demo trajectory is valid (checked by a test)");
+    (scene, traj)
 }
 
 /// Parses and checks scene text. `file` names it in errors and gives the

@@ -42,6 +42,9 @@ pub struct SceneFile {
     /// Cutting and reconstruction.
     #[serde(default)]
     pub cutting: CuttingFile,
+    /// The real-time loop.
+    #[serde(default)]
+    pub realtime: RealtimeFile,
 }
 
 /// Units of coordinates in shapes, regions and anchors.
@@ -233,6 +236,82 @@ impl Default for CuttingFile {
             budget_us: None,
             tear_sweep: p.tear_sweep as i64,
             tearing: p.tearing,
+        }
+    }
+}
+
+/// The real-time loop (`grm run`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Realtime")]
+pub struct RealtimeFile {
+    /// Ticks per second (default: `1 / model.timestep`).
+    pub rate_hz: Option<f64>,
+    /// Simulated seconds per second (default: `1`).
+    pub time_scale: f64,
+    /// Budget as a share of the period (default: `0.8`).
+    pub budget_share: f64,
+    /// Share of the budget substeps leave to reconstruction (default:
+    /// `0.25`).
+    pub reconstruction_share: f64,
+    /// Fewest model steps per tick (default: `1`).
+    pub min_substeps: i64,
+    /// Most model steps per tick (default: `min_substeps`).
+    pub max_substeps: Option<i64>,
+    /// Spun part of the wait, µs (default: `50`).
+    pub spin_us: f64,
+    /// The virtual clock's cost table, ns per unit (defaults in
+    /// `docs/config.md`).
+    pub costs: CostsFile,
+}
+
+impl Default for RealtimeFile {
+    fn default() -> Self {
+        let p = crate::rt::RtParams::default();
+        Self {
+            rate_hz: None,
+            time_scale: p.time_scale,
+            budget_share: p.budget_share,
+            reconstruction_share: p.reconstruction_share,
+            min_substeps: p.min_substeps as i64,
+            max_substeps: None,
+            spin_us: p.spin_ns as f64 / 1e3,
+            costs: CostsFile::default(),
+        }
+    }
+}
+
+/// The virtual clock's cost of each unit of work, ns.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Costs")]
+pub struct CostsFile {
+    pub tick_ns: f64,
+    pub elastic_ns: f64,
+    pub summation_ns: f64,
+    pub update_ns: f64,
+    pub collision_ns: f64,
+    pub screen_ns: f64,
+    pub blade_ns: f64,
+    pub release_ns: f64,
+    pub reconstruction_ns: f64,
+    pub retime_ns: f64,
+    pub publish_ns: f64,
+}
+
+impl Default for CostsFile {
+    fn default() -> Self {
+        let c = crate::rt::Costs::default();
+        Self {
+            tick_ns: c.tick_ns,
+            elastic_ns: c.elastic_ns,
+            summation_ns: c.summation_ns,
+            update_ns: c.update_ns,
+            collision_ns: c.collision_ns,
+            screen_ns: c.screen_ns,
+            blade_ns: c.blade_ns,
+            release_ns: c.release_ns,
+            reconstruction_ns: c.reconstruction_ns,
+            retime_ns: c.retime_ns,
+            publish_ns: c.publish_ns,
         }
     }
 }

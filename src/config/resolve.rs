@@ -131,6 +131,7 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
     let params = model_params(ctx, &root.k("model"), &f.model)?;
     let tool = tool_shape(ctx, &root.k("tool").k("shape"), &f.tool, voxel_size, scale)?;
     let cut = cut_params(ctx, &root.k("cutting"), &f.cutting)?;
+    let realtime = rt_params(ctx, &root.k("realtime"), &f.realtime, params.timestep)?;
 
     Ok(Scene {
         name,
@@ -143,6 +144,76 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
         params,
         tool,
         cut,
+        realtime,
+    })
+}
+
+fn rt_params(
+    ctx: &Ctx,
+    p: &P,
+    r: &super::raw::RealtimeFile,
+    timestep: f64,
+) -> Result<crate::rt::RtParams, ConfigError> {
+    let rate_hz = match r.rate_hz {
+        Some(hz) => ctx.range(&p.k("rate_hz"), hz, (0.0, true, 100_000.0), "the rate (Hz)")?,
+        None => 1.0 / timestep,
+    };
+    let time_scale = ctx.range(
+        &p.k("time_scale"),
+        r.time_scale,
+        (0.0, true, 1000.0),
+        "the time scale",
+    )?;
+    let share = |key: &str, v: f64, what: &str| ctx.range(&p.k(key), v, (0.0, true, 1.0), what);
+    let budget_share = share("budget_share", r.budget_share, "the budget share")?;
+    let reconstruction_share = share(
+        "reconstruction_share",
+        r.reconstruction_share,
+        "the reconstruction share",
+    )?;
+    let min_substeps = ctx.int(
+        &p.k("min_substeps"),
+        r.min_substeps,
+        (1, 64),
+        "the fewest substeps",
+    )? as u32;
+    let max_substeps = ctx.int(
+        &p.k("max_substeps"),
+        r.max_substeps.unwrap_or(min_substeps as i64),
+        (min_substeps as i64, 64),
+        "the most substeps (at least min_substeps)",
+    )? as u32;
+    let spin_us = ctx.range(
+        &p.k("spin_us"),
+        r.spin_us,
+        (0.0, false, 1e5),
+        "the spin (µs)",
+    )?;
+    let c = &r.costs;
+    let cp = p.k("costs");
+    let cost = |key: &str, v: f64| ctx.range(&cp.k(key), v, (0.0, false, 1e9), "a cost (ns)");
+    let costs = crate::rt::Costs {
+        tick_ns: cost("tick_ns", c.tick_ns)?,
+        elastic_ns: cost("elastic_ns", c.elastic_ns)?,
+        summation_ns: cost("summation_ns", c.summation_ns)?,
+        update_ns: cost("update_ns", c.update_ns)?,
+        collision_ns: cost("collision_ns", c.collision_ns)?,
+        screen_ns: cost("screen_ns", c.screen_ns)?,
+        blade_ns: cost("blade_ns", c.blade_ns)?,
+        release_ns: cost("release_ns", c.release_ns)?,
+        reconstruction_ns: cost("reconstruction_ns", c.reconstruction_ns)?,
+        retime_ns: cost("retime_ns", c.retime_ns)?,
+        publish_ns: cost("publish_ns", c.publish_ns)?,
+    };
+    Ok(crate::rt::RtParams {
+        rate_hz,
+        time_scale,
+        budget_share,
+        reconstruction_share,
+        min_substeps,
+        max_substeps,
+        spin_ns: (spin_us * 1e3).round() as u64,
+        costs,
     })
 }
 
@@ -178,6 +249,7 @@ fn cut_params(
         budget: crate::cut::Budget {
             ops: ops as u32,
             ns,
+            op_ns: 0,
         },
         tear_sweep: sweep as u32,
         tearing: c.tearing,

@@ -281,6 +281,41 @@ impl State {
         }
     }
 
+    /// Back to rest in place, as [`State::new`] makes it (no allocation):
+    /// no displacement, no velocity, every rotation the identity.
+    pub fn reset(&mut self) {
+        for c in 0..3 {
+            self.u[c].fill(0.0);
+            self.v[c].fill(0.0);
+        }
+        for q in self.q.chunks_exact_mut(4 * LANES) {
+            q.fill(0.0);
+            q[..LANES].fill(1.0);
+        }
+        self.tile_u.fill([[0.0; 3]; 2]);
+    }
+
+    /// A 64-bit FNV-1a hash of the bits of every vertex's displacement
+    /// and velocity in use by `model`, and of its vertex and element
+    /// counts: equal states of equal models hash equal.
+    pub fn hash(&self, model: &Model) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut eat = |x: u32| {
+            for b in x.to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        eat(model.vertex_count() as u32);
+        eat(model.element_count() as u32);
+        for c in 0..3 {
+            for i in 0..model.vertex_count() {
+                eat(self.u[c][i].to_bits());
+                eat(self.v[c][i].to_bits());
+            }
+        }
+        h
+    }
+
     /// Current position of vertex `i`, m.
     pub fn position(&self, model: &Model, i: usize) -> [f32; 3] {
         [0, 1, 2].map(|c| model.rest[c][i] + self.u[c][i])

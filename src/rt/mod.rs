@@ -1,0 +1,77 @@
+//! The real-time loop: a dedicated thread steps the model at a fixed
+//! rate under a deadline budget, cutting and reconstructing within what
+//! the budget leaves, with per-tick stats, a virtual clock for
+//! deterministic deadline accounting, and record and replay.
+//!
+//! # The RT contract
+//!
+//! What a tick ([`Sim::tick`]) may and may not do. Every rule is what a
+//! haptic loop needs to hold its rate; the tests named check them.
+//!
+//! 1. **No allocation, no free.** Every buffer — the model's room for
+//!    topology change, the cutter's queues and scratch, the stats ring,
+//!    the histogram, the channels — is reserved when the [`Sim`] is made.
+//!    `tests/step_allocates_nothing.rs` runs ticks that press, cut,
+//!    separate and reconstruct under a counting global allocator and
+//!    fails on any allocation.
+//! 2. **No waiting on anyone.** Inputs arrive on bounded crossbeam
+//!    channels that the tick only `try_recv`s; the newest pose wins. The
+//!    recorder's channel is `try_send`: a full one drops the event and
+//!    counts it (`record_dropped`), and a recording with drops is refused
+//!    by replay. No locks, no I/O, no system calls but the clock.
+//! 3. **Absolute deadlines.** Tick `k` is scheduled at a multiple of the
+//!    period from the start (`CLOCK_MONOTONIC`); the thread sleeps to
+//!    `start − spin` with `clock_nanosleep(TIMER_ABSTIME)` and spins the
+//!    rest. A tick misses its deadline when its work ends more than the
+//!    budget after its scheduled start (wake-up lateness included).
+//! 4. **Overruns skip, never burst.** A tick that runs past its period
+//!    puts the next one at the next period boundary after its end; the
+//!    periods in between are counted as skipped, not made up.
+//! 5. **The fixed work is never cut; reconstruction gets what is left.**
+//!    The [`plan::Planner`] takes at least one model step, more when the
+//!    budget allows (`max_substeps`), and gives reconstruction the
+//!    operations that fit in the rest, from costs it measures as it runs;
+//!    on the real clock the cycle also stops on time.
+//! 6. **Deterministic on the virtual clock.** There, time advances only
+//!    by the cost table's charges ([`Costs`]), so the planner's decisions
+//!    and the miss count are a function of the scene and the inputs.
+//! 7. **Replayable.** With a recorder, every input consumed and every
+//!    decision taken is written with its tick index; [`replay`] steps a
+//!    new model through them to the same state hash.
+//!
+//! Start-up (building the model, reserving, pinning, `mlockall`) and the
+//! end (the report) are outside the contract.
+
+mod input;
+mod params;
+pub mod plan;
+pub mod record;
+mod report;
+mod run;
+mod sim;
+pub mod stats;
+
+pub use input::{COMMAND_CAPACITY, Command, Controls, Inputs, POSE_CAPACITY, Pose, channels};
+pub use params::{Costs, RtParams};
+pub use report::{Report, Scheduling};
+pub use run::{FIFO_PRIORITY, RunOptions, apply_scheduling, replay, run};
+pub use sim::{Progress, RING_TICKS, RunClock, Sim, SimOptions};
+
+/// Which clock a run keeps time on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ClockKind {
+    /// Monotonic wall time; the loop sleeps and spins to its deadlines.
+    #[default]
+    Real,
+    /// Time advances only by the cost table's charges; nothing sleeps.
+    Virtual,
+}
+
+impl ClockKind {
+    pub fn name(&self) -> &'static str {
+        match self {
+            ClockKind::Real => "real",
+            ClockKind::Virtual => "virtual",
+        }
+    }
+}

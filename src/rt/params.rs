@@ -1,0 +1,113 @@
+//! The loop's tunables (the scene's `realtime` key) and the virtual
+//! clock's cost table, with their defaults.
+
+/// What each unit of work costs on the virtual clock, ns. The defaults
+/// were measured on the reference machine (a 2-vCPU Xeon VM) by
+/// `grm run … --clock real`, whose report gives `costs_measured` in the
+/// same units; `docs/realtime.md` has the command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Costs {
+    /// Fixed cost of a tick (inputs, planning, bookkeeping).
+    pub tick_ns: f64,
+    /// Per element lane of phase (a), elastic forces.
+    pub elastic_ns: f64,
+    /// Per element-vertex term of phase (c), summation.
+    pub summation_ns: f64,
+    /// Per vertex of phase (d), the update.
+    pub update_ns: f64,
+    /// Per vertex tested against the tool in phase (e), collision.
+    pub collision_ns: f64,
+    /// Per level-0 lane screened for tearing.
+    pub screen_ns: f64,
+    /// Per tissue voxel the blade's sweep examines.
+    pub blade_ns: f64,
+    /// Per voxel face released (tearing or blade), vertex release included.
+    pub release_ns: f64,
+    /// Per reconstruction operation.
+    pub reconstruction_ns: f64,
+    /// Per element lane, when the substep count (so the time step) changes.
+    pub retime_ns: f64,
+    /// Per tick, publishing its record.
+    pub publish_ns: f64,
+}
+
+impl Default for Costs {
+    fn default() -> Self {
+        Self {
+            tick_ns: 1_800.0,
+            elastic_ns: 25.0,
+            summation_ns: 1.3,
+            update_ns: 2.4,
+            collision_ns: 10.0,
+            screen_ns: 8.0,
+            blade_ns: 80.0,
+            release_ns: 7_000.0,
+            reconstruction_ns: 30_000.0,
+            retime_ns: 3.0,
+            publish_ns: 300.0,
+        }
+    }
+}
+
+/// Tunables of the real-time loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RtParams {
+    /// Ticks per second (default: `1 / model.timestep`, so 1000).
+    pub rate_hz: f64,
+    /// Simulated seconds per second of the run's clock (default: `1`,
+    /// real time). Each tick advances the model by `time_scale /
+    /// rate_hz`, in `substeps` steps; a scene too large for real time
+    /// can run its loop at half speed (`0.5`) and keep its time step.
+    pub time_scale: f64,
+    /// The tick's budget as a share of its period (default: `0.8`): a
+    /// tick whose work ends later than `budget_share / rate_hz` after
+    /// its scheduled start misses its deadline. The rest of the period
+    /// is headroom for wake-up jitter and the other processes.
+    pub budget_share: f64,
+    /// Share of the budget that extra substeps leave to phase (b) while
+    /// reconstruction has work or the tool is a blade (default: `0.25`).
+    pub reconstruction_share: f64,
+    /// Fewest model steps per tick (default: `1`): the fixed work.
+    pub min_substeps: u32,
+    /// Most model steps per tick (default: `1`); each is `1 / (rate_hz ·
+    /// substeps)` long. More than `min_substeps` are taken when the
+    /// budget allows.
+    pub max_substeps: u32,
+    /// The last part of the wait that is spun rather than slept, ns
+    /// (default: 50 µs).
+    pub spin_ns: u64,
+    /// The virtual clock's cost table.
+    pub costs: Costs,
+}
+
+impl Default for RtParams {
+    fn default() -> Self {
+        Self {
+            rate_hz: 1000.0,
+            time_scale: 1.0,
+            budget_share: 0.8,
+            reconstruction_share: 0.25,
+            min_substeps: 1,
+            max_substeps: 1,
+            spin_ns: 50_000,
+            costs: Costs::default(),
+        }
+    }
+}
+
+impl RtParams {
+    /// The period, ns.
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.rate_hz).round() as u64
+    }
+
+    /// The model's time step at `substeps` steps per tick, s.
+    pub fn timestep(&self, substeps: u32) -> f64 {
+        self.time_scale / (self.rate_hz * substeps.max(1) as f64)
+    }
+
+    /// The budget, ns.
+    pub fn budget_ns(&self) -> u64 {
+        (self.budget_share * 1e9 / self.rate_hz).round() as u64
+    }
+}

@@ -1,0 +1,263 @@
+//! Running a loop on its own thread (pinned, SCHED_FIFO and locked memory
+//! where permitted), with a scripted tool fed from another thread, a
+//! progress line, and a stop on request; and replaying a recording.
+
+use std::io::IsTerminal;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+
+use super::input::{Command, Controls, Pose};
+use super::record::{Event, Recording};
+use super::report::{Report, Scheduling};
+use super::sim::{RunClock, Sim};
+use crate::config::trajectory::Trajectory;
+
+/// SCHED_FIFO priority asked for (of 1..=99: high, below the kernel's
+/// own threads at 99).
+pub const FIFO_PRIORITY: i32 = 80;
+
+/// How long a run goes and what it prints.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Stop after this many ticks.
+    pub ticks: Option<u64>,
+    /// Stop at the first tick scheduled this many seconds after the start.
+    pub seconds: Option<f64>,
+    /// Pin the loop's thread, ask for SCHED_FIFO and lock memory.
+    pub scheduling: bool,
+    /// Print a progress line on stderr (when it is a terminal).
+    pub progress: bool,
+    /// On the real clock: feed this trajectory's poses from a thread of
+    /// its own, at the loop's rate.
+    pub feed: Option<Trajectory>,
+}
+
+/// Pins the calling thread to `cpu`, asks for SCHED_FIFO at
+/// [`FIFO_PRIORITY`] and `mlockall(MCL_CURRENT | MCL_FUTURE)` (which
+/// also faults in every page reserved so far), and says in one line what
+/// was granted.
+pub fn apply_scheduling(cpu: Option<usize>) -> Scheduling {
+    let err = || std::io::Error::last_os_error();
+    let mut s = Scheduling {
+        policy: "SCHED_OTHER".into(),
+        ..Scheduling::default()
+    };
+    let mut parts = Vec::new();
+    if let Some(cpu) = cpu {
+        // SAFETY: a zeroed cpu_set_t is valid; CPU_SET stays in its bounds
+        // for cpu < CPU_SETSIZE; the call only reads the set.
+        let ok = unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(cpu, &mut set);
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+        };
+        if ok {
+            s.pinned_cpu = Some(cpu);
+            parts.push(format!("pinned to CPU {cpu}"));
+        } else {
+            parts.push(format!("pinning to CPU {cpu} refused ({})", err()));
+        }
+    }
+    let param = libc::sched_param {
+        sched_priority: FIFO_PRIORITY,
+    };
+    // SAFETY: `param` is a valid sched_param; pid 0 is this thread.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+        s.policy = "SCHED_FIFO".into();
+        s.priority = Some(FIFO_PRIORITY);
+        parts.push(format!("SCHED_FIFO {FIFO_PRIORITY}"));
+    } else {
+        parts.push(format!("SCHED_FIFO refused ({}), SCHED_OTHER", err()));
+    }
+    // SAFETY: mlockall takes flags only.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+        s.memory_locked = true;
+        parts.push("memory locked".into());
+    } else {
+        let e = err();
+        let mut lim = libc::rlimit {
+            rlim_cur: 0,
+            rlim_max: 0,
+        };
+        // SAFETY: `lim` is a valid rlimit to write.
+        unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut lim) };
+        let cur = if lim.rlim_cur == libc::RLIM_INFINITY {
+            "unlimited".to_string()
+        } else {
+            format!("{} KiB", lim.rlim_cur / 1024)
+        };
+        parts.push(format!("mlockall refused ({e}; RLIMIT_MEMLOCK {cur})"));
+    }
+    s.summary = format!("scheduling: {}", parts.join("; "));
+    s
+}
+
+/// The last CPU, where the loop's thread goes (the others keep the
+/// feeder, the recorder and the rest of the system).
+fn last_cpu() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get()) - 1
+}
+
+/// Runs `sim` on a thread of its own until the ticks or seconds are done,
+/// a stop command arrives, or `interrupt` is set (then a stop is sent, so
+/// the report is still made). Returns the loop (for its state) and its
+/// report.
+pub fn run(
+    mut sim: Sim,
+    controls: Controls,
+    opts: RunOptions,
+    interrupt: Option<&'static AtomicBool>,
+) -> anyhow::Result<(Sim, Report)> {
+    let origin = Arc::new(AtomicU64::new(0));
+    let progress = sim.progress.clone();
+    let period = sim.params().period_ns();
+    let time_scale = sim.params().time_scale;
+    let limit_ticks = opts.ticks.unwrap_or(u64::MAX);
+    let limit_ns = opts.seconds.map_or(u64::MAX, |s| (s * 1e9) as u64);
+    let sched = opts.scheduling;
+    let origin_rt = origin.clone();
+    let rt = std::thread::Builder::new()
+        .name("grm-rt".into())
+        .spawn(move || {
+            let s = if sched {
+                apply_scheduling(Some(last_cpu()))
+            } else {
+                Scheduling {
+                    policy: "SCHED_OTHER".into(),
+                    summary: "scheduling: not asked for".into(),
+                    ..Scheduling::default()
+                }
+            };
+            eprintln!("{}", s.summary);
+            sim.restart_clock();
+            if let RunClock::Real { origin } = sim.clock {
+                origin_rt.store(origin, Relaxed);
+            }
+            while sim.ticks() < limit_ticks && sim.next_start_ns() < limit_ns {
+                if sim.tick().is_none() {
+                    break;
+                }
+            }
+            sim.end_recording();
+            sim.progress.done.store(true, Relaxed);
+            (sim, s)
+        })
+        .context("cannot start the loop's thread")?;
+    let feeder = match opts.feed {
+        Some(traj) => {
+            let c = controls.clone();
+            let progress = progress.clone();
+            let origin = origin.clone();
+            Some(
+                std::thread::Builder::new()
+                    .name("grm-feeder".into())
+                    .spawn(move || feed(traj, c, (period, time_scale), &origin, &progress.done))
+                    .context("cannot start the feeder thread")?,
+            )
+        }
+        None => None,
+    };
+    let show = opts.progress && std::io::stderr().is_terminal();
+    let total = opts
+        .ticks
+        .or(opts.seconds.map(|s| (s * 1e9 / period as f64) as u64));
+    let mut stop_sent = false;
+    while !progress.done.load(Relaxed) {
+        std::thread::sleep(Duration::from_millis(100));
+        if !stop_sent && interrupt.is_some_and(|f| f.load(Relaxed)) {
+            stop_sent = controls.command(Command::Stop);
+            if show {
+                eprintln!();
+            }
+            eprintln!("run: stopping (interrupted); the report is still written");
+        }
+        if show {
+            let t = progress.ticks.load(Relaxed);
+            let of = total.map_or(String::new(), |n| format!("/{n}"));
+            eprint!(
+                "\rrun: tick {t}{of} · misses {} · {} elements · queue {}   ",
+                progress.misses.load(Relaxed),
+                progress.elements.load(Relaxed),
+                progress.queue.load(Relaxed)
+            );
+        }
+    }
+    if show {
+        eprintln!();
+    }
+    let (sim, sched) = rt
+        .join()
+        .map_err(|_| anyhow::anyhow!("the loop's thread panicked"))?;
+    if let Some(f) = feeder {
+        let _ = f.join();
+    }
+    let report = sim.report(sched);
+    Ok((sim, report))
+}
+
+/// Sends the trajectory's pose (at the run's time times `time_scale`) at
+/// each period's start until `done`.
+fn feed(
+    traj: Trajectory,
+    c: Controls,
+    (period, time_scale): (u64, f64),
+    origin: &AtomicU64,
+    done: &AtomicBool,
+) {
+    while origin.load(Relaxed) == 0 && !done.load(Relaxed) {
+        std::thread::sleep(Duration::from_micros(100));
+    }
+    let origin = origin.load(Relaxed);
+    let mut seq = 0;
+    while !done.load(Relaxed) {
+        let mut clock = RunClock::Real { origin };
+        let now = crate::model::PhaseClock::now_ns(&mut clock);
+        let (p, q) = traj.pose_at(now as f64 * 1e-9 * time_scale);
+        c.pose(Pose {
+            seq,
+            position: p,
+            orientation: q,
+        });
+        seq += 1;
+        let next = (now / period + 1) * period;
+        std::thread::sleep(Duration::from_nanos(next.saturating_sub(now)));
+    }
+}
+
+/// Steps `sim` through `rec`'s ticks (on its own clock; nothing waits on
+/// the virtual one) and returns its report. Refuses a recording that
+/// dropped events.
+pub fn replay(mut sim: Sim, rec: &Recording) -> anyhow::Result<(Sim, Report)> {
+    if let Some((_, _, dropped)) = rec.end
+        && dropped > 0
+    {
+        bail!("the recording dropped {dropped} events: it cannot be replayed exactly");
+    }
+    sim.restart_clock();
+    let mut commands = Vec::new();
+    for e in &rec.events {
+        match *e {
+            Event::Command(_, c) => commands.push(c),
+            Event::Tick(t) => {
+                anyhow::ensure!(
+                    t.tick == sim.ticks(),
+                    "the recording skips from tick {} to {}",
+                    sim.ticks(),
+                    t.tick
+                );
+                sim.replay_tick(&commands, &t);
+                commands.clear();
+            }
+            Event::End { .. } => {}
+        }
+    }
+    let report = sim.report(Scheduling {
+        policy: "SCHED_OTHER".into(),
+        summary: "scheduling: replay".into(),
+        ..Scheduling::default()
+    });
+    Ok((sim, report))
+}

@@ -1,0 +1,323 @@
+//! Per-tick statistics: a fixed-size record per tick, a ring of them
+//! reserved at start-up, and a log-linear (HDR) histogram of tick times.
+
+/// What one tick did, in a fixed-size `#[repr(C)]` record (plain numbers,
+/// no pointers), so it can be copied into a ring or shared memory as is.
+/// Times are ns; `start_ns` counts from the run's start on its clock.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TickRecord {
+    /// Tick index, from 0.
+    pub tick: u64,
+    /// When the tick was scheduled to start.
+    pub start_ns: u64,
+    /// How late it woke up after `start_ns`.
+    pub wake_ns: u64,
+    /// Inputs and planning.
+    pub input_ns: u64,
+    /// Phase (a), elastic forces, all substeps.
+    pub elastic_ns: u64,
+    /// Phase (b), separation and reconstruction.
+    pub reconstruction_ns: u64,
+    /// Phase (c), summation, all substeps.
+    pub summation_ns: u64,
+    /// Phase (d), update, all substeps.
+    pub update_ns: u64,
+    /// Phase (e), collision, all substeps.
+    pub collision_ns: u64,
+    /// Publishing the record (the stats ring, the recorder).
+    pub publish_ns: u64,
+    /// From `start_ns` to the end of publishing (wake-up lateness
+    /// included).
+    pub total_ns: u64,
+    /// Budget minus total (negative when the deadline was missed).
+    pub slack_ns: i64,
+    /// Elements and vertices after the tick.
+    pub elements: u32,
+    pub vertices: u32,
+    /// Voxel faces released and vertex copies made this tick.
+    pub separations: u32,
+    pub splits: u32,
+    /// Level-0 lanes screened for tearing, and tissue voxels the blade's
+    /// sweep examined, this tick.
+    pub screened: u32,
+    pub swept: u32,
+    /// Reconstruction operations done, and allowed by the planner.
+    pub recon_ops: u32,
+    pub recon_budget: u32,
+    /// Elements waiting for reconstruction after the tick.
+    pub queue: u32,
+    /// Faces found crossed or torn and waiting to be released.
+    pub pending_faces: u32,
+    /// Model steps taken (0 while paused).
+    pub substeps: u32,
+    /// Reaction force on the tool, N.
+    pub tool_force: [f32; 3],
+    /// Periods skipped after this tick because it overran its period.
+    pub skipped: u32,
+    /// 1 when the tick missed its deadline (`total_ns > budget`).
+    pub miss: u8,
+    /// 1 while paused.
+    pub paused: u8,
+    /// 1 when a tool took part.
+    pub tool: u8,
+    pub _pad: u8,
+}
+
+impl TickRecord {
+    /// The CSV header of [`TickRecord::csv_row`].
+    pub const CSV_HEADER: &'static str = "tick,start_ns,wake_ns,input_ns,elastic_ns,reconstruction_ns,\
+summation_ns,update_ns,collision_ns,publish_ns,total_ns,slack_ns,elements,vertices,separations,\
+splits,screened,swept,recon_ops,recon_budget,queue,pending_faces,substeps,force_x,force_y,force_z,skipped,miss,paused,tool";
+
+    /// The record as one CSV row (no newline), in [`Self::CSV_HEADER`]'s
+    /// order.
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.tick,
+            self.start_ns,
+            self.wake_ns,
+            self.input_ns,
+            self.elastic_ns,
+            self.reconstruction_ns,
+            self.summation_ns,
+            self.update_ns,
+            self.collision_ns,
+            self.publish_ns,
+            self.total_ns,
+            self.slack_ns,
+            self.elements,
+            self.vertices,
+            self.separations,
+            self.splits,
+            self.screened,
+            self.swept,
+            self.recon_ops,
+            self.recon_budget,
+            self.queue,
+            self.pending_faces,
+            self.substeps,
+            self.tool_force[0],
+            self.tool_force[1],
+            self.tool_force[2],
+            self.skipped,
+            self.miss,
+            self.paused,
+            self.tool
+        )
+    }
+}
+
+/// A ring of the last `capacity` records, reserved once.
+#[derive(Debug, Clone)]
+pub struct Ring {
+    buf: Vec<TickRecord>,
+    next: usize,
+    len: usize,
+}
+
+impl Ring {
+    /// Reserves room for `capacity` (at least 1) records.
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            buf: vec![TickRecord::default(); capacity.max(1)],
+            next: 0,
+            len: 0,
+        }
+    }
+
+    /// Adds a record, overwriting the oldest when full. No allocation.
+    pub fn push(&mut self, r: TickRecord) {
+        self.buf[self.next] = r;
+        self.next = (self.next + 1) % self.buf.len();
+        self.len = (self.len + 1).min(self.buf.len());
+    }
+
+    /// Replaces the newest record (to complete it once its publish time
+    /// is known).
+    pub fn patch_last(&mut self, r: TickRecord) {
+        if self.len > 0 {
+            let i = (self.next + self.buf.len() - 1) % self.buf.len();
+            self.buf[i] = r;
+        }
+    }
+
+    /// Records held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when nothing was pushed.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The held records, oldest first.
+    pub fn iter(&self) -> impl DoubleEndedIterator<Item = &TickRecord> + ExactSizeIterator {
+        let cap = self.buf.len();
+        let first = (self.next + cap - self.len) % cap;
+        (0..self.len).map(move |i| &self.buf[(first + i) % cap])
+    }
+
+    /// The newest record.
+    pub fn last(&self) -> Option<&TickRecord> {
+        (self.len > 0).then(|| &self.buf[(self.next + self.buf.len() - 1) % self.buf.len()])
+    }
+}
+
+/// Sub-buckets per power of two: values are kept to 1/128 (0.8 %).
+const SUB_BITS: u32 = 7;
+const SUB: usize = 1 << SUB_BITS;
+/// Largest value kept exactly enough: 2⁴⁴ ns (about 4.9 hours).
+const TOP_BITS: u32 = 44;
+const BUCKETS: usize = (TOP_BITS - SUB_BITS + 1) as usize * SUB;
+
+/// A log-linear histogram of `u64` values (HDR style): exact below 128,
+/// then 128 buckets per power of two, so any percentile is within 0.8 %
+/// (reported as its bucket's upper edge). Fixed size; recording
+/// allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Histogram {
+    counts: Box<[u64]>,
+    count: u64,
+    max: u64,
+    sum: u128,
+}
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Histogram {
+    pub fn new() -> Self {
+        Self {
+            counts: vec![0; BUCKETS].into_boxed_slice(),
+            count: 0,
+            max: 0,
+            sum: 0,
+        }
+    }
+
+    /// Exact below 256; above, bucket `e·128 + (v >> e)` with
+    /// `e = ⌊log₂ v⌋ − 7`, so `v >> e` is in `128..256`.
+    fn index(v: u64) -> usize {
+        let v = v.min((1u64 << TOP_BITS) - 1);
+        if v < 2 * SUB as u64 {
+            return v as usize;
+        }
+        let e = 63 - v.leading_zeros() - SUB_BITS;
+        e as usize * SUB + (v >> e) as usize
+    }
+
+    /// The largest value that lands in bucket `i`.
+    fn upper(i: usize) -> u64 {
+        if i < 2 * SUB {
+            return i as u64;
+        }
+        let e = (i / SUB - 1) as u32;
+        let m = (i - e as usize * SUB) as u64;
+        (m << e) + (1u64 << e) - 1
+    }
+
+    /// Adds one value.
+    pub fn record(&mut self, v: u64) {
+        self.counts[Self::index(v)] += 1;
+        self.count += 1;
+        self.max = self.max.max(v);
+        self.sum += v as u128;
+    }
+
+    /// Values recorded.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The largest value recorded (exact).
+    pub fn max(&self) -> u64 {
+        self.max
+    }
+
+    /// The mean (exact).
+    pub fn mean(&self) -> f64 {
+        if self.count == 0 {
+            0.0
+        } else {
+            self.sum as f64 / self.count as f64
+        }
+    }
+
+    /// The smallest bucket edge at or below which a fraction `q` of the
+    /// values lie (never above the exact maximum); 0 when empty.
+    pub fn quantile(&self, q: f64) -> u64 {
+        if self.count == 0 {
+            return 0;
+        }
+        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
+        let mut seen = 0;
+        for (i, &c) in self.counts.iter().enumerate() {
+            seen += c;
+            if seen >= rank {
+                return Self::upper(i).min(self.max);
+            }
+        }
+        self.max
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn buckets_hold_their_values_within_a_128th() {
+        let check = |v: u64| {
+            let up = Histogram::upper(Histogram::index(v));
+            assert!(up >= v, "{v} above its bucket's edge {up}");
+            assert!(up - v <= v / 128, "{v}: edge {up} too far");
+        };
+        let mut prev = 0;
+        for v in 0..200_000u64 {
+            check(v);
+            let i = Histogram::index(v);
+            assert!(i >= prev, "index not monotonic at {v}");
+            prev = i;
+        }
+        for k in 0..42 {
+            check(3u64 << k);
+        }
+        assert!(Histogram::index(u64::MAX) < BUCKETS);
+    }
+
+    #[test]
+    fn quantiles_of_a_known_set() {
+        let mut h = Histogram::new();
+        for v in 1..=1000u64 {
+            h.record(v * 1000);
+        }
+        assert_eq!(h.count(), 1000);
+        assert_eq!(h.max(), 1_000_000);
+        for (q, want) in [(0.5, 500_000.0), (0.9, 900_000.0), (0.99, 990_000.0)] {
+            let got = h.quantile(q) as f64;
+            assert!(got >= want && got <= want * 1.008, "q{q}: {got}");
+        }
+        assert_eq!(h.quantile(1.0), 1_000_000);
+        assert!((h.mean() - 500_500.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn ring_keeps_the_newest() {
+        let mut r = Ring::new(3);
+        for t in 0..5 {
+            r.push(TickRecord {
+                tick: t,
+                ..Default::default()
+            });
+        }
+        let ticks: Vec<u64> = r.iter().map(|r| r.tick).collect();
+        assert_eq!(ticks, [2, 3, 4]);
+        assert_eq!(r.last().unwrap().tick, 4);
+    }
+}
