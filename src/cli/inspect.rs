@@ -91,6 +91,11 @@ fn generated(kind: &str, n: u32) -> Scene {
     scene.materials.truncate(1);
     scene.anchors.clear();
     scene.max_level = config::deepest_level(dims);
+    // The loop's defaults, not the organ's (which runs at half speed).
+    scene.realtime = grm::rt::RtParams {
+        rate_hz: 1.0 / scene.params.timestep,
+        ..grm::rt::RtParams::default()
+    };
     scene
 }
 

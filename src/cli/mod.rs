@@ -3,6 +3,8 @@
 mod bench;
 mod cut;
 mod inspect;
+mod replay;
+mod run;
 
 use std::process::ExitCode;
 
@@ -27,6 +29,13 @@ enum Command {
     /// Run a scripted tool (a scalpel stroke, a pull) with cutting and
     /// tearing, drain the reconstruction queue, and report it.
     Cut(cut::Args),
+    /// The real-time loop: step the model at a fixed rate under a deadline
+    /// budget, cutting and reconstructing within it, and report the
+    /// ticks' times and misses. With no scene, the embedded demo.
+    Run(run::Args),
+    /// Rerun a recording made by `grm run --record` and check that it
+    /// ends in the same state.
+    Replay(replay::Args),
 }
 
 /// Exit status when an invariant fails.
@@ -40,6 +49,8 @@ pub fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Cut(args) => cut::run(args),
+        Command::Run(args) => run::run(args),
+        Command::Replay(args) => replay::run(args),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,307 @@
+//! `grm run [SCENE] [--trajectory FILE] [--ticks N | --seconds S]
+//! [--report FILE.json] [--clock real|virtual] [--record FILE]`: the
+//! real-time loop on a thread of its own. With no scene, the embedded
+//! demo: a scalpel pressing into a tissue block and cutting a flap.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context;
+use grm::config::{self, trajectory};
+use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions, record};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A scene file, `cube:N`, `sphere:D`, or nothing for the embedded
+    /// demo (a scalpel pressing into and cutting a tissue block).
+    scene: Option<String>,
+    /// The tool's trajectory (RON keyframes; its `mode` says whether it
+    /// cuts). Without one (and a scene given), no tool.
+    #[arg(long)]
+    trajectory: Option<PathBuf>,
+    /// Stop after N ticks.
+    #[arg(long, conflicts_with = "seconds")]
+    ticks: Option<u64>,
+    /// Stop after S seconds on the run's clock (default: the trajectory's
+    /// duration (over the time scale) plus 0.5 s, or 5 s without one).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// Write the report (JSON; keys in docs/realtime.md) here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// `real`: wall time, sleeping to each deadline. `virtual`: time
+    /// advances by the scene's cost table only (deterministic).
+    #[arg(long, default_value = "real", value_parser = ["real", "virtual"])]
+    clock: String,
+    /// Write the stats ring (the last 65,536 ticks' records) as CSV here
+    /// at the end.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// Record every input consumed, for `grm replay`.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Step the full voxel model instead of the GRM.
+    #[arg(long)]
+    voxel_model: bool,
+    /// Override the scene's rate, Hz.
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Override the scene's time scale (simulated seconds per second; 1 is
+    /// real time).
+    #[arg(long)]
+    time_scale: Option<f64>,
+    /// Override the scene's budget, µs per tick.
+    #[arg(long)]
+    budget_us: Option<f64>,
+    /// Override the scene's substeps: `N` (exactly N model steps per
+    /// tick) or `MIN..MAX` (the planner chooses).
+    #[arg(long)]
+    substeps: Option<String>,
+    /// Do not pin the thread or ask for SCHED_FIFO and locked memory.
+    #[arg(long)]
+    no_rt: bool,
+}
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_sigint(_: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::Relaxed);
+}
+
+/// The scene and the trajectory of a run: as given, or the demo.
+pub fn scene_and_trajectory(
+    scene: Option<&str>,
+    traj: Option<&std::path::Path>,
+) -> anyhow::Result<(config::Scene, Option<trajectory::Trajectory>)> {
+    let (scene, demo) = match scene {
+        None => {
+            let (s, t) = config::demo();
+            (s, Some(t))
+        }
+        Some(spec) => (super::inspect::load(Some(spec))?, None),
+    };
+    let traj = match traj {
+        Some(p) => Some(trajectory::load(p, scene.grid.voxel_size())?),
+        None => demo,
+    };
+    Ok((scene, traj))
+}
+
+/// Applies `--rate` and `--budget-us` to the scene.
+pub fn override_timing(
+    scene: &mut config::Scene,
+    rate: Option<f64>,
+    budget_us: Option<f64>,
+) -> anyhow::Result<()> {
+    if let Some(hz) = rate {
+        anyhow::ensure!(
+            hz.is_finite() && hz > 0.0 && hz <= 100_000.0,
+            "--rate must be in (0, 100000] Hz, got {hz}"
+        );
+        scene.realtime.rate_hz = hz;
+    }
+    if let Some(us) = budget_us {
+        let period_us = 1e6 / scene.realtime.rate_hz;
+        anyhow::ensure!(
+            us.is_finite() && us > 0.0 && us <= period_us,
+            "--budget-us must be in (0, {period_us}] (the period), got {us}"
+        );
+        scene.realtime.budget_share = us / period_us;
+    }
+    Ok(())
+}
+
+/// `N` or `MIN..MAX`, each in 1..=64.
+pub fn parse_substeps(s: &str) -> anyhow::Result<(u32, u32)> {
+    let num = |x: &str| -> anyhow::Result<u32> {
+        let n: u32 = x
+            .trim()
+            .parse()
+            .with_context(|| format!("--substeps: `{x}` is not a whole number"))?;
+        anyhow::ensure!(
+            (1..=64).contains(&n),
+            "--substeps must be in 1..=64, got {n}"
+        );
+        Ok(n)
+    };
+    let (lo, hi) = match s.split_once("..") {
+        Some((a, b)) => (num(a)?, num(b)?),
+        None => (num(s)?, num(s)?),
+    };
+    anyhow::ensure!(lo <= hi, "--substeps {s}: MIN is above MAX");
+    Ok((lo, hi))
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let (mut scene, traj) =
+        scene_and_trajectory(args.scene.as_deref(), args.trajectory.as_deref())?;
+    override_timing(&mut scene, args.rate, args.budget_us)?;
+    if let Some(x) = args.time_scale {
+        anyhow::ensure!(
+            x.is_finite() && x > 0.0 && x <= 1000.0,
+            "--time-scale must be in (0, 1000], got {x}"
+        );
+        scene.realtime.time_scale = x;
+    }
+    if let Some(s) = &args.substeps {
+        let (lo, hi) = parse_substeps(s)?;
+        scene.realtime.min_substeps = lo;
+        scene.realtime.max_substeps = hi;
+    }
+    let clock = if args.clock == "virtual" {
+        ClockKind::Virtual
+    } else {
+        ClockKind::Real
+    };
+    let seconds = match (args.ticks, args.seconds) {
+        (Some(_), _) => None,
+        (None, Some(s)) => {
+            anyhow::ensure!(
+                s.is_finite() && s > 0.0,
+                "--seconds must be positive, got {s}"
+            );
+            Some(s)
+        }
+        (None, None) => Some(
+            traj.as_ref()
+                .map_or(5.0, |t| t.duration() / scene.realtime.time_scale + 0.5),
+        ),
+    };
+    let t0 = std::time::Instant::now();
+    let (mut sim, controls) = Sim::new(
+        &scene,
+        SimOptions {
+            voxel_model: args.voxel_model,
+            clock,
+            trajectory: traj.clone(),
+            ring_ticks: None,
+        },
+    )?;
+    let p = sim.params();
+    eprintln!(
+        "run: {} ({}) — {} elements, {} vertices; {} Hz at {}× real time, budget {:.0} µs of {:.0} µs, \
+         {}..{} substeps, {} clock; built in {:.2} s",
+        scene.name,
+        if args.voxel_model {
+            "voxel model"
+        } else {
+            "GRM"
+        },
+        sim.cutter.element_count(),
+        sim.model.vertex_count(),
+        p.rate_hz,
+        p.time_scale,
+        p.budget_ns() as f64 / 1e3,
+        p.period_ns() as f64 / 1e3,
+        p.min_substeps,
+        p.max_substeps,
+        clock.name(),
+        t0.elapsed().as_secs_f64()
+    );
+    let recorder = match &args.record {
+        Some(path) => {
+            let r = record::Recorder::start(
+                path,
+                &record::Header {
+                    scene: args.scene.clone(),
+                    voxel_model: args.voxel_model,
+                    shape: sim.shape(),
+                    clock: clock.name().into(),
+                    rate_hz: sim.params().rate_hz,
+                    time_scale: sim.params().time_scale,
+                },
+            )?;
+            sim.record_to(r.events.clone());
+            Some(r)
+        }
+        None => None,
+    };
+    // SAFETY: the handler only stores to an atomic.
+    unsafe { libc::signal(libc::SIGINT, on_sigint as *const () as libc::sighandler_t) };
+    let (sim, report) = rt::run(
+        sim,
+        controls,
+        RunOptions {
+            ticks: args.ticks,
+            seconds,
+            scheduling: !args.no_rt,
+            progress: true,
+            feed: if clock == ClockKind::Real { traj } else { None },
+        },
+        Some(&INTERRUPTED),
+    )?;
+    if let Some(r) = recorder {
+        let n = r.finish()?;
+        eprintln!(
+            "run: recorded {n} events to {}",
+            args.record.as_ref().unwrap().display()
+        );
+    }
+    print_summary(&report);
+    if let Some(path) = &args.report {
+        write_report(path, &report)?;
+    }
+    if let Some(path) = &args.stats {
+        let mut out = String::from(grm::rt::stats::TickRecord::CSV_HEADER);
+        out.push('\n');
+        for r in sim.stats().iter() {
+            out.push_str(&r.csv_row());
+            out.push('\n');
+        }
+        std::fs::write(path, out)
+            .with_context(|| format!("cannot write the stats {}", path.display()))?;
+        eprintln!(
+            "run: {} tick records written to {}",
+            sim.stats().len(),
+            path.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn print_summary(r: &rt::Report) {
+    println!(
+        "{} ticks in {:.2} s ({} clock, {} model): {} deadline misses (budget {:.0} µs), {} periods skipped",
+        r.ticks, r.seconds, r.clock, r.model, r.deadline_misses, r.budget_us, r.skipped_periods
+    );
+    let t = &r.tick_us;
+    println!(
+        "tick µs: p50 {:.1}, p90 {:.1}, p99 {:.1}, p99.9 {:.1}, max {:.1}",
+        t.p50, t.p90, t.p99, t.p999, t.max
+    );
+    let p = &r.phases_us;
+    println!(
+        "mean µs per tick: input {:.1}, (a) elastic {:.1}, (b) reconstruction {:.1}, (c) summation {:.1}, \
+         (d) update {:.1}, (e) collision {:.1}, publish {:.1}; substeps {}..{}",
+        p.input,
+        p.elastic,
+        p.reconstruction,
+        p.summation,
+        p.update,
+        p.collision,
+        p.publish,
+        r.substeps_min,
+        r.substeps_max
+    );
+    println!(
+        "elements {} → {}, vertices {} → {}; {} separations, {} splits, {} reconstruction ops, queue {} at the end",
+        r.elements_start,
+        r.elements_end,
+        r.vertices_start,
+        r.vertices_end,
+        r.separations,
+        r.splits,
+        r.reconstruction_ops,
+        r.queue_end
+    );
+    println!("state hash {}", r.state_hash);
+}
+
+pub fn write_report(path: &std::path::Path, r: &rt::Report) -> anyhow::Result<()> {
+    let json = serde_json::to_string_pretty(r)?;
+    std::fs::write(path, json + "\n")
+        .with_context(|| format!("cannot write the report {}", path.display()))?;
+    eprintln!("run: report written to {}", path.display());
+    Ok(())
+}
