@@ -252,3 +252,29 @@ fn a_tool_radius_beyond_any_grid() {
         "the tool radius must be in (0, ",
     );
 }
+
+#[test]
+fn realtime_values_out_of_range() {
+    let rt = |keys: &str| {
+        err(&with(
+            "layout: (max_level: 3),",
+            &format!("layout: (max_level: 3),\n    realtime: ({keys}),"),
+        ))
+    };
+    let e = rt("budget_share: 0");
+    check(
+        &e,
+        13,
+        16,
+        "realtime.budget_share",
+        "must be in (0, 1], got 0",
+    );
+    let e = rt("rate_hz: -5");
+    check(&e, 13, 16, "realtime.rate_hz", "got -5");
+    let e = rt("min_substeps: 4, max_substeps: 2");
+    check(&e, 13, 33, "realtime.max_substeps", "at least min_substeps");
+    let e = rt("costs: (elastic_ns: -1)");
+    check(&e, 13, 24, "realtime.costs.elastic_ns", "a cost (ns)");
+    let e = rt("time_scale: 0");
+    check(&e, 13, 16, "realtime.time_scale", "must be in (0, 1000]");
+}

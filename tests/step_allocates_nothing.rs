@@ -126,3 +126,67 @@ fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
         assert_eq!(n, 0, "{n} allocations in 600 cutting ticks");
     }
 }
+
+#[test]
+fn loop_ticks_allocate_nothing_on_either_clock() {
+    use grm::rt::{ClockKind, Command, Sim, SimOptions, record};
+    let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    let traj = config::trajectory::load(
+        Path::new("configs/trajectories/cut-cube-32.ron"),
+        scene.grid.voxel_size(),
+    )
+    .unwrap();
+    for (clock, ticks) in [(ClockKind::Virtual, 900), (ClockKind::Real, 150)] {
+        let (mut sim, controls) = Sim::new(
+            &scene,
+            SimOptions {
+                clock,
+                trajectory: Some(traj.clone()),
+                ..SimOptions::default()
+            },
+        )
+        .unwrap();
+        // A recorder's channel (its writer is not needed to count).
+        let (tx, rx) = crossbeam_channel::bounded::<record::Event>(record::EVENT_CAPACITY);
+        sim.record_to(tx);
+        let pose = grm::rt::Pose {
+            seq: 0,
+            position: [0.016, 0.016, 0.036],
+            orientation: [
+                std::f32::consts::FRAC_1_SQRT_2,
+                std::f32::consts::FRAC_1_SQRT_2,
+                0.0,
+                0.0,
+            ],
+        };
+        sim.restart_clock();
+        let n = allocations(|| {
+            for i in 0..ticks {
+                // Commands and poses arrive mid-run, as from other threads.
+                match i {
+                    40 => _ = controls.command(Command::Pause),
+                    45 => _ = controls.command(Command::Resume),
+                    50 => _ = controls.command(Command::Tool(Some(grm::cut::ToolMode::Blade))),
+                    _ => {}
+                }
+                if clock == ClockKind::Real {
+                    // No feeder thread here: the test sends the poses.
+                    let z = 0.036 - 0.00016 * i as f32;
+                    _ = controls.pose(grm::rt::Pose {
+                        position: [0.016, 0.016, z],
+                        ..pose
+                    });
+                }
+                sim.tick().unwrap();
+            }
+        });
+        let r = sim.report(grm::rt::Scheduling::default());
+        assert!(
+            r.separations > 0 && r.splits > 0 && r.reconstruction_ops > 0,
+            "{clock:?}: the ticks cut and reconstructed: {r:#?}"
+        );
+        assert_eq!(r.record_dropped, 0);
+        assert!(rx.len() as u64 > ticks, "every tick was recorded");
+        assert_eq!(n, 0, "{clock:?}: {n} allocations in {ticks} loop ticks");
+    }
+}

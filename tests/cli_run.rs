@@ -1,0 +1,220 @@
+//! `grm run` and `grm replay` as a user runs them: the report's keys are
+//! exactly the documented ones, the cube-64 scalpel command holds
+//! its budget on the virtual clock, and a recording replays to the same
+//! state hash.
+
+use std::process::Command;
+
+fn grm(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_grm"))
+        .args(args)
+        .output()
+        .expect("run grm")
+}
+
+fn ok(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn report(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn the_report_has_exactly_the_documented_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = dir.path().join("r.json");
+    let out = grm(&[
+        "run",
+        "cube:16",
+        "--clock",
+        "virtual",
+        "--ticks",
+        "50",
+        "--report",
+        r.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let v = report(&r);
+    let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    keys.sort_unstable();
+    let mut expected = [
+        "scene",
+        "model",
+        "clock",
+        "rate_hz",
+        "time_scale",
+        "budget_us",
+        "period_us",
+        "ticks",
+        "deadline_misses",
+        "skipped_periods",
+        "seconds",
+        "tick_us",
+        "phases_us",
+        "substeps_min",
+        "substeps_max",
+        "substeps_mean",
+        "elements_start",
+        "elements_end",
+        "vertices_start",
+        "vertices_end",
+        "separations",
+        "splits",
+        "reconstruction_ops",
+        "queue_end",
+        "pending_faces_end",
+        "max_queue",
+        "capacity_events",
+        "poses",
+        "rejected_poses",
+        "commands",
+        "record_dropped",
+        "state_hash",
+        "scheduling",
+        "costs_measured",
+    ];
+    expected.sort_unstable();
+    assert_eq!(keys, expected);
+    let mut t: Vec<&str> = v["tick_us"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    t.sort_unstable();
+    assert_eq!(t, ["max", "mean", "p50", "p90", "p99", "p999"]);
+    let mut p: Vec<&str> = v["phases_us"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    p.sort_unstable();
+    assert_eq!(
+        p,
+        [
+            "collision",
+            "elastic",
+            "input",
+            "publish",
+            "reconstruction",
+            "summation",
+            "update"
+        ]
+    );
+    let mut s: Vec<&str> = v["scheduling"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    s.sort_unstable();
+    assert_eq!(
+        s,
+        [
+            "memory_locked",
+            "pinned_cpu",
+            "policy",
+            "priority",
+            "summary"
+        ]
+    );
+    assert_eq!(v["clock"], "virtual");
+    assert_eq!(v["ticks"], 50);
+    assert_eq!(v["rate_hz"], 1000.0);
+    assert_eq!(v["budget_us"], 800.0);
+    assert_eq!(v["state_hash"].as_str().unwrap().len(), 16);
+    let q = &v["tick_us"];
+    let order = ["p50", "p90", "p99", "p999", "max"].map(|k| q[k].as_f64().unwrap());
+    assert!(order.windows(2).all(|w| w[0] <= w[1]), "{q}");
+}
+
+#[test]
+fn the_scalpel_through_cube_64_holds_its_budget_on_the_virtual_clock() {
+    // The command, as written.
+    let dir = tempfile::tempdir().unwrap();
+    let r = dir.path().join("r.json");
+    let out = grm(&[
+        "run",
+        "configs/scenes/cube-64.ron",
+        "--trajectory",
+        "configs/trajectories/cut-cube-64.ron",
+        "--clock",
+        "virtual",
+        "--ticks",
+        "3000",
+        "--report",
+        r.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let v = report(&r);
+    assert_eq!(v["ticks"], 3000);
+    assert_eq!(v["deadline_misses"], 0, "{v:#}");
+    assert!(v["separations"].as_u64().unwrap() > 0);
+    assert!(v["splits"].as_u64().unwrap() > 0);
+    assert!(v["elements_end"].as_u64().unwrap() > v["elements_start"].as_u64().unwrap());
+}
+
+#[test]
+fn a_recording_replays_to_the_same_state_hash() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("run.rec");
+    let (r1, r2) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    // The embedded demo, on the real clock (its decisions depend on
+    // timing; the recording holds them).
+    let out = grm(&[
+        "run",
+        "--ticks",
+        "300",
+        "--no-rt",
+        "--record",
+        rec.to_str().unwrap(),
+        "--report",
+        r1.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let out = grm(&[
+        "replay",
+        rec.to_str().unwrap(),
+        "--report",
+        r2.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("the same as recorded"), "{said}");
+    let (a, b) = (report(&r1), report(&r2));
+    assert_eq!(a["state_hash"], b["state_hash"]);
+    assert_eq!(a["ticks"], b["ticks"]);
+    assert_eq!(a["separations"], b["separations"]);
+    assert_eq!(b["clock"], "virtual");
+}
+
+#[test]
+fn bad_arguments_exit_2_and_say_why() {
+    for (args, says) in [
+        (&["run", "cube:16", "--budget-us", "0"][..], "--budget-us"),
+        (&["run", "cube:16", "--rate", "0"][..], "--rate"),
+        (
+            &["run", "cube:16", "--substeps", "3..2"][..],
+            "MIN is above MAX",
+        ),
+        (&["run", "no-such.ron"][..], "no such scene file"),
+    ] {
+        let out = grm(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.rec");
+    std::fs::write(&bad, "grm-recording 1\nscene -\nvoxel_model 0\ntool sphere 0.004\nclock virtual\nrate_hz 1000.0\ntime_scale 1.0\nt 0 1 0 0 0 push 1 2\n").unwrap();
+    let out = grm(&["replay", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.rec:8: bad line"));
+}
