@@ -218,3 +218,29 @@ fn bad_arguments_exit_2_and_say_why() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.rec:8: bad line"));
 }
+
+#[test]
+fn ctrl_c_stops_the_run_and_the_report_is_still_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = dir.path().join("r.json");
+    let child = Command::new(env!("CARGO_BIN_EXE_grm"))
+        .args(["run", "cube:16", "--seconds", "60", "--no-rt", "--report"])
+        .arg(&r)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once it has ticked for a while (the loop prints its scheduling line
+    // first), interrupt it as a terminal would.
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // SAFETY: sends SIGINT to the child we spawned.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let out = child.wait_with_output().unwrap();
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("stopping (interrupted)"), "{err}");
+    let v = report(&r);
+    let ticks = v["ticks"].as_u64().unwrap();
+    assert!(ticks > 0 && ticks < 60_000, "stopped early: {ticks} ticks");
+    assert_eq!(v["commands"], 1, "the stop command");
+}

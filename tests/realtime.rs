@@ -98,12 +98,35 @@ fn a_budget_below_the_fixed_work_misses_every_tick() {
     let r = run(&mut sim, 400);
     assert_eq!(r.deadline_misses, 400, "every tick misses");
     assert_eq!(r.budget_us, 100.0);
-    // Nothing is left for releasing or refining: the cut waits.
-    assert_eq!(r.reconstruction_ops, 0);
-    assert_eq!(r.separations, 0);
-    assert!(sim.cutter.pending_faces() > 0, "the blade found faces");
-    // The fixed work still ran every tick.
+    // The fixed work still ran every tick; an overloaded tick releases
+    // only the least (16 faces) and refines nothing (the least, 0), so the
+    // cut shows and its refining waits.
+    let p = s.realtime;
     assert!(sim.stats().iter().all(|t| t.substeps == 1 && t.miss == 1));
+    assert!(
+        sim.stats()
+            .iter()
+            .all(|t| t.separations <= p.min_faces && t.recon_ops <= p.min_operations)
+    );
+    assert!(r.separations > 0);
+    assert_eq!(r.reconstruction_ops, 0, "refining waits by default");
+    assert!(
+        sim.stats().iter().any(|t| t.pending_faces > 0),
+        "faces waited"
+    );
+    s.realtime.min_operations = 1;
+    let (mut sim, _c) = virtual_sim(&s, Some(traj("cut-cube-64", &s)));
+    let r = run(&mut sim, 400);
+    assert_eq!(r.deadline_misses, 400);
+    assert!(sim.stats().iter().all(|t| t.recon_ops <= 1));
+    assert!(r.reconstruction_ops > 0);
+    // Without the least, an overloaded tick releases and refines nothing.
+    s.realtime.min_faces = 0;
+    s.realtime.min_operations = 0;
+    let (mut sim, _c) = virtual_sim(&s, Some(traj("cut-cube-64", &s)));
+    let r = run(&mut sim, 400);
+    assert_eq!(r.deadline_misses, 400);
+    assert_eq!((r.separations, r.reconstruction_ops), (0, 0));
 }
 
 #[test]

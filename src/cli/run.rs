@@ -58,6 +58,10 @@ pub struct Args {
     /// tick) or `MIN..MAX` (the planner chooses).
     #[arg(long)]
     substeps: Option<String>,
+    /// Turn gravity off (the full voxel model, as soft as one step allows
+    /// in bounded mode, otherwise collapses under its own weight).
+    #[arg(long)]
+    no_gravity: bool,
     /// Do not pin the thread or ask for SCHED_FIFO and locked memory.
     #[arg(long)]
     no_rt: bool,
@@ -143,6 +147,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "--time-scale must be in (0, 1000], got {x}"
         );
         scene.realtime.time_scale = x;
+    }
+    if args.no_gravity {
+        scene.params.gravity = [0.0; 3];
     }
     if let Some(s) = &args.substeps {
         let (lo, hi) = parse_substeps(s)?;

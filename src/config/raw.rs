@@ -257,6 +257,11 @@ pub struct RealtimeFile {
     pub min_substeps: i64,
     /// Most model steps per tick (default: `min_substeps`).
     pub max_substeps: Option<i64>,
+    /// Faces released per tick whatever the budget (default: `16`).
+    pub min_faces: i64,
+    /// Reconstruction operations per tick whatever the budget (default:
+    /// `0`).
+    pub min_operations: i64,
     /// Spun part of the wait, µs (default: `50`).
     pub spin_us: f64,
     /// The virtual clock's cost table, ns per unit (defaults in
@@ -274,6 +279,8 @@ impl Default for RealtimeFile {
             reconstruction_share: p.reconstruction_share,
             min_substeps: p.min_substeps as i64,
             max_substeps: None,
+            min_faces: p.min_faces as i64,
+            min_operations: p.min_operations as i64,
             spin_us: p.spin_ns as f64 / 1e3,
             costs: CostsFile::default(),
         }

@@ -183,6 +183,18 @@ fn rt_params(
         (min_substeps as i64, 64),
         "the most substeps (at least min_substeps)",
     )? as u32;
+    let min_faces = ctx.int(
+        &p.k("min_faces"),
+        r.min_faces,
+        (0, 1_000_000),
+        "the fewest faces per tick",
+    )? as u32;
+    let min_operations = ctx.int(
+        &p.k("min_operations"),
+        r.min_operations,
+        (0, 1_000_000),
+        "the fewest operations per tick",
+    )? as u32;
     let spin_us = ctx.range(
         &p.k("spin_us"),
         r.spin_us,
@@ -212,6 +224,8 @@ fn rt_params(
         reconstruction_share,
         min_substeps,
         max_substeps,
+        min_faces,
+        min_operations,
         spin_ns: (spin_us * 1e3).round() as u64,
         costs,
     })

@@ -73,6 +73,13 @@ pub struct RtParams {
     /// substeps)` long. More than `min_substeps` are taken when the
     /// budget allows.
     pub max_substeps: u32,
+    /// Faces released and reconstruction operations done by a tick that
+    /// is already past its budget when it gets to them (defaults: `16`
+    /// and `0`), so that an overloaded loop's cuts still show. A tick
+    /// within its budget never goes over it for them. Refining waits by
+    /// default: it adds elements, so work, to a loop already overloaded.
+    pub min_faces: u32,
+    pub min_operations: u32,
     /// The last part of the wait that is spun rather than slept, ns
     /// (default: 50 µs).
     pub spin_ns: u64,
@@ -89,6 +96,8 @@ impl Default for RtParams {
             reconstruction_share: 0.25,
             min_substeps: 1,
             max_substeps: 1,
+            min_faces: 16,
+            min_operations: 0,
             spin_ns: 50_000,
             costs: Costs::default(),
         }

@@ -517,8 +517,16 @@ impl Sim {
             let faces = match exact {
                 Some((faces, _)) => faces,
                 None => {
+                    // A tick already past its budget still releases the
+                    // least (its cuts progress); one within it never goes
+                    // over for them.
                     let left = self.params.budget_ns() as f64 - (tf - start) as f64;
-                    self.planner.faces(left)
+                    let planned = self.planner.faces(left);
+                    if left <= 0.0 {
+                        planned.max(self.params.min_faces)
+                    } else {
+                        planned
+                    }
                 }
             };
             self.cutter
@@ -540,8 +548,16 @@ impl Sim {
                     if let Some(us) = self.cut_cap.ns {
                         cap = cap.min((us as f64 / self.planner.op_ns).floor() as u32);
                     }
-                    let ops = self.planner.operations(left, cap);
-                    let ns = if self.clock.is_virtual() {
+                    let planned = self.planner.operations(left, cap);
+                    let least = if left <= 0.0 {
+                        self.params.min_operations.min(cap)
+                    } else {
+                        0
+                    };
+                    let ops = planned.max(least);
+                    // The least of an overloaded tick is done whatever the
+                    // clock says.
+                    let ns = if self.clock.is_virtual() || planned < least {
                         None
                     } else {
                         let room = (left - self.planner.publish_ns).max(0.0) as u64;

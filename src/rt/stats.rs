@@ -308,6 +308,15 @@ mod tests {
     }
 
     #[test]
+    fn the_record_has_a_fixed_layout() {
+        // Other processes will read it as is (docs/realtime.md).
+        assert_eq!(std::mem::size_of::<TickRecord>(), 160);
+        assert_eq!(std::mem::align_of::<TickRecord>(), 8);
+        assert_eq!(TickRecord::CSV_HEADER.split(',').count(), 30);
+        assert_eq!(TickRecord::default().csv_row().split(',').count(), 30);
+    }
+
+    #[test]
     fn ring_keeps_the_newest() {
         let mut r = Ring::new(3);
         for t in 0..5 {
