@@ -193,6 +193,23 @@ fn a_recording_replays_to_the_same_state_hash() {
     assert_eq!(a["ticks"], b["ticks"]);
     assert_eq!(a["separations"], b["separations"]);
     assert_eq!(b["clock"], "virtual");
+    // Gravity turned off is part of the recording.
+    let rec = dir.path().join("ng.rec");
+    let out = grm(&[
+        "run",
+        "cube:16",
+        "--clock",
+        "virtual",
+        "--ticks",
+        "200",
+        "--no-gravity",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let out = grm(&["replay", rec.to_str().unwrap()]);
+    ok(&out);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("the same as recorded"));
 }
 
 #[test]
@@ -213,10 +230,10 @@ fn bad_arguments_exit_2_and_say_why() {
     }
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.rec");
-    std::fs::write(&bad, "grm-recording 1\nscene -\nvoxel_model 0\ntool sphere 0.004\nclock virtual\nrate_hz 1000.0\ntime_scale 1.0\nt 0 1 0 0 0 push 1 2\n").unwrap();
+    std::fs::write(&bad, "grm-recording 1\nscene -\nvoxel_model 0\ngravity 0.0 0.0 -9.81\ntool sphere 0.004\nclock virtual\nrate_hz 1000.0\ntime_scale 1.0\nt 0 1 0 0 0 push 1 2\n").unwrap();
     let out = grm(&["replay", bad.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.rec:8: bad line"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.rec:9: bad line"));
 }
 
 #[test]

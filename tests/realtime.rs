@@ -312,6 +312,7 @@ fn record_run(
         &record::Header {
             scene: Some(format!("configs/scenes/{}.ron", s.name)),
             voxel_model: false,
+            gravity: s.params.gravity,
             shape: sim.shape(),
             clock: clock.name().into(),
             rate_hz: s.realtime.rate_hz,
@@ -330,6 +331,11 @@ fn record_run(
             }
             sim.tick().unwrap();
         }
+        // A reset taken with the stop, in the tick that stops: replay must
+        // apply it too.
+        c.command(Command::Reset);
+        c.command(Command::Stop);
+        assert!(sim.tick().is_none());
         sim.end_recording();
         sim.report(Scheduling::default())
     } else {

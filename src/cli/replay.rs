@@ -21,6 +21,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (mut scene, _) = super::run::scene_and_trajectory(rec.header.scene.as_deref(), None)?;
     scene.realtime.rate_hz = rec.header.rate_hz;
     scene.realtime.time_scale = rec.header.time_scale;
+    scene.params.gravity = rec.header.gravity;
     let (mut sim, _controls) = Sim::new(
         &scene,
         SimOptions {

@@ -213,6 +213,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 &record::Header {
                     scene: args.scene.clone(),
                     voxel_model: args.voxel_model,
+                    gravity: scene.params.gravity,
                     shape: sim.shape(),
                     clock: clock.name().into(),
                     rate_hz: sim.params().rate_hz,

@@ -154,10 +154,13 @@ fn rt_params(
     r: &super::raw::RealtimeFile,
     timestep: f64,
 ) -> Result<crate::rt::RtParams, ConfigError> {
-    let rate_hz = match r.rate_hz {
-        Some(hz) => ctx.range(&p.k("rate_hz"), hz, (0.0, true, 100_000.0), "the rate (Hz)")?,
-        None => 1.0 / timestep,
-    };
+    // Without a rate, one tick per model step: checked the same way.
+    let rate_hz = ctx.range(
+        &p.k("rate_hz"),
+        r.rate_hz.unwrap_or(1.0 / timestep),
+        (0.0, true, 100_000.0),
+        "the rate (Hz; without one, 1 / model.timestep)",
+    )?;
     let time_scale = ctx.range(
         &p.k("time_scale"),
         r.time_scale,

@@ -364,7 +364,7 @@ impl Cutter {
         clock: &mut impl PhaseClock,
     ) -> CutReport {
         let t0 = clock.now_ns();
-        let (_, mut c) = self.separate_tick(model, state, ws, tool);
+        let mut c = self.find(model, state, ws, tool);
         self.release_tick(model, state, u32::MAX, &mut c);
         self.reconstruct_tick(model, state, clock, t0, self.params.budget, &mut c);
         c

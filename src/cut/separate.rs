@@ -357,8 +357,9 @@ impl Cutter {
         let f = |p: [f32; 3]| p.map(|x| x as f64);
         let (a0, b0, a1, b1) = (f(a0), f(b0), f(a1), f(b1));
         // A segment can cross a triangle only if its ends are not strictly
-        // on one side of the triangle's plane: a cheap exact filter before
-        // the full test.
+        // on one side of the triangle's plane: a cheap filter before the
+        // full test (they can disagree only within rounding, for a
+        // crossing at a segment's very end).
         let plane = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
             let (u, v) = (
                 [0, 1, 2].map(|k| b[k] - a[k]),

@@ -9,6 +9,7 @@
 //! grm-recording 1
 //! scene <spec>            # the scene as given to grm run, or `-` (default)
 //! voxel_model <0|1>
+//! gravity <gx> <gy> <gz>  # m/s², as the run had it
 //! tool sphere <r> | tool capsule <r> <half_length>     # metres
 //! clock <real|virtual>
 //! rate_hz <hz>
@@ -67,6 +68,8 @@ pub struct Header {
     /// The scene argument (`None`: the embedded default).
     pub scene: Option<String>,
     pub voxel_model: bool,
+    /// Gravity as the run had it (`--no-gravity` changes it).
+    pub gravity: [f64; 3],
     pub shape: ToolShape,
     /// `"real"` or `"virtual"`.
     pub clock: String,
@@ -93,6 +96,8 @@ impl Recorder {
         writeln!(w, "grm-recording 1")?;
         writeln!(w, "scene {}", header.scene.as_deref().unwrap_or("-"))?;
         writeln!(w, "voxel_model {}", header.voxel_model as u8)?;
+        let [gx, gy, gz] = header.gravity;
+        writeln!(w, "gravity {gx:?} {gy:?} {gz:?}")?;
         match header.shape {
             ToolShape::Sphere { radius } => writeln!(w, "tool sphere {radius:?}")?,
             ToolShape::Capsule {
@@ -135,9 +140,24 @@ fn mode_name(m: ToolMode) -> &'static str {
     }
 }
 
+/// How long the writer sleeps when it finds no event waiting.
+const POLL: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// Writes events until the senders are gone. It polls (`try_recv`, then a
+/// short sleep) rather than blocking in `recv`: a receiver that never
+/// waits leaves the channel's waker empty, so the loop's `try_send` takes
+/// no lock and makes no system call to wake it.
 fn write_events(mut w: BufWriter<std::fs::File>, rx: Receiver<Event>) -> std::io::Result<u64> {
     let mut n = 0;
-    for e in rx {
+    loop {
+        let e = match rx.try_recv() {
+            Ok(e) => e,
+            Err(crossbeam_channel::TryRecvError::Empty) => {
+                std::thread::sleep(POLL);
+                continue;
+            }
+            Err(crossbeam_channel::TryRecvError::Disconnected) => break,
+        };
         match e {
             Event::Command(t, c) => writeln!(w, "c {t} {}", c.name())?,
             Event::Tick(t) => {
@@ -204,10 +224,29 @@ pub fn read(path: &Path) -> anyhow::Result<Recording> {
     }
     let scene = next("scene")?;
     let voxel_model = next("voxel_model")? == "1";
+    let g: Vec<f64> = next("gravity")?
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<Result<_, _>>()
+        .context("gravity")?;
+    let gravity: [f64; 3] = g
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("{}: gravity needs three numbers", path.display()))?;
     let tool = next("tool")?;
     let clock = next("clock")?;
     let rate_hz: f64 = next("rate_hz")?.parse().context("rate_hz")?;
     let time_scale: f64 = next("time_scale")?.parse().context("time_scale")?;
+    let rate_ok = rate_hz > 0.0 && rate_hz <= 100_000.0;
+    let scale_ok = time_scale > 0.0 && time_scale <= 1000.0;
+    if !rate_ok || !scale_ok {
+        bail!(
+            "{}: rate_hz must be in (0, 100000] and time_scale in (0, 1000], got {rate_hz} and {time_scale}",
+            path.display()
+        );
+    }
+    if !gravity.iter().all(|g| g.is_finite()) {
+        bail!("{}: gravity must be finite", path.display());
+    }
     let t: Vec<&str> = tool.split_whitespace().collect();
     let shape = match t.as_slice() {
         ["sphere", r] => ToolShape::Sphere { radius: r.parse()? },
@@ -220,6 +259,7 @@ pub fn read(path: &Path) -> anyhow::Result<Recording> {
     let header = Header {
         scene: (scene != "-").then_some(scene),
         voxel_model,
+        gravity,
         shape,
         clock,
         rate_hz,

@@ -254,6 +254,8 @@ pub fn replay(mut sim: Sim, rec: &Recording) -> anyhow::Result<(Sim, Report)> {
             Event::End { .. } => {}
         }
     }
+    // Commands consumed by the tick that stopped (a reset with the stop).
+    sim.apply_commands(&commands);
     let report = sim.report(Scheduling {
         policy: "SCHED_OTHER".into(),
         summary: "scheduling: replay".into(),

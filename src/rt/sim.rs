@@ -410,6 +410,14 @@ impl Sim {
         Some(self.execute(start, woke, steps, None))
     }
 
+    /// Applies commands outside a tick, as a tick would take them (replay:
+    /// those the stopping tick consumed).
+    pub fn apply_commands(&mut self, commands: &[Command]) {
+        for &c in commands {
+            self.apply(c);
+        }
+    }
+
     /// Replays one recorded tick: its commands first, then its pose,
     /// mode, substeps and exactly its reconstruction operations.
     pub fn replay_tick(&mut self, commands: &[Command], t: &TickInput) -> TickRecord {

@@ -173,7 +173,7 @@ const SUB: usize = 1 << SUB_BITS;
 const TOP_BITS: u32 = 44;
 const BUCKETS: usize = (TOP_BITS - SUB_BITS + 1) as usize * SUB;
 
-/// A log-linear histogram of `u64` values (HDR style): exact below 128,
+/// A log-linear histogram of `u64` values (HDR style): exact below 256,
 /// then 128 buckets per power of two, so any percentile is within 0.8 %
 /// (reported as its bucket's upper edge). Fixed size; recording
 /// allocates nothing.
