@@ -13,6 +13,8 @@
 //!   tool, and the step as the paper's five timed phases.
 //! - [`cut`]: cutting and tearing — face connections, vertex release,
 //!   and the amortized two-scan reconstruction under a work budget.
+//! - [`ipc`]: shared memory (iceoryx2) — the loop's streams out and its
+//!   inputs in, for other processes.
 //! - [`rt`]: the real-time loop — fixed rate, deadline budget and its
 //!   planner, per-tick stats, the virtual clock, record and replay.
 //!
@@ -35,6 +37,7 @@
 
 pub mod config;
 pub mod cut;
+pub mod ipc;
 pub mod layout;
 pub mod model;
 pub mod rt;

@@ -78,6 +78,7 @@ fn the_report_has_exactly_the_documented_keys() {
         "state_hash",
         "scheduling",
         "costs_measured",
+        "ipc",
     ];
     expected.sort_unstable();
     assert_eq!(keys, expected);

@@ -190,3 +190,80 @@ fn loop_ticks_allocate_nothing_on_either_clock() {
         assert_eq!(n, 0, "{clock:?}: {n} allocations in {ticks} loop ticks");
     }
 }
+
+#[test]
+fn ticks_publishing_to_shared_memory_allocate_nothing() {
+    use grm::ipc::{self, IpcOptions, msg};
+    use grm::rt::{ClockKind, Sim, SimOptions};
+    let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    let opts = IpcOptions {
+        prefix: "grm-test/alloc".into(),
+        file_prefix: Some(format!("grmt_{}_alloc_", std::process::id())),
+        snapshot_every: 2,
+    };
+    let (mut sim, _controls) = Sim::new(
+        &scene,
+        SimOptions {
+            clock: ClockKind::Virtual,
+            ..SimOptions::default()
+        },
+    )
+    .unwrap();
+    let mut ports = ipc::Ports::new(&opts, sim.model.vertex_capacity()).unwrap();
+    // A tracker and a viewer attached before the ticks start.
+    let node = ipc::node(&opts, "alloc-client").unwrap();
+    let s_pose = node
+        .service_builder(&ipc::service_name(&opts.prefix, "pose").unwrap())
+        .publish_subscribe::<msg::Pose>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(ipc::SUBSCRIBER_BUFFER)
+        .history_size(0)
+        .open_or_create()
+        .unwrap();
+    let s_fb = node
+        .service_builder(&ipc::service_name(&opts.prefix, "feedback").unwrap())
+        .publish_subscribe::<msg::Feedback>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(ipc::SUBSCRIBER_BUFFER)
+        .history_size(0)
+        .open_or_create()
+        .unwrap();
+    let pose = s_pose.publisher_builder().create().unwrap();
+    let fb = s_fb.subscriber_builder().create().unwrap();
+    let send = |z: f32| {
+        pose.send_copy(msg::Pose {
+            position: [0.016, 0.016, z],
+            orientation: [1.0, 0.0, 0.0, 0.0],
+            mode: msg::MODE_PUSH,
+            ..msg::Pose::default()
+        })
+        .unwrap();
+    };
+    send(0.040);
+    for _ in 0..5 {
+        sim.tick_with(&mut ports).unwrap();
+    }
+    // Only the ticks are counted (the tracker's sends are this thread's
+    // too).
+    let mut n = 0;
+    for i in 0..300 {
+        send(0.040 - 0.00004 * i as f32);
+        n += allocations(|| {
+            sim.tick_with(&mut ports).unwrap();
+        });
+    }
+    let c = ports.finish(None).unwrap();
+    let mut got = 0;
+    while fb.receive().unwrap().is_some() {
+        got += 1;
+    }
+    assert!(got > 0, "the feedback arrived");
+    assert!(
+        c.snapshots > 0 && c.poses >= 300 && c.published > 600,
+        "{c:?}"
+    );
+    assert_eq!(
+        n, 0,
+        "{n} allocations in 300 ticks publishing to shared memory"
+    );
+}

@@ -32,7 +32,7 @@ enum Command {
     /// The real-time loop: step the model at a fixed rate under a deadline
     /// budget, cutting and reconstructing within it, and report the
     /// ticks' times and misses. With no scene, the embedded demo.
-    Run(run::Args),
+    Run(Box<run::Args>),
     /// Rerun a recording made by `grm run --record` and check that it
     /// ends in the same state.
     Replay(replay::Args),
@@ -49,7 +49,7 @@ pub fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Cut(args) => cut::run(args),
-        Command::Run(args) => run::run(args),
+        Command::Run(args) => run::run(*args),
         Command::Replay(args) => replay::run(args),
     };
     match result {

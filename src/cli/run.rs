@@ -58,6 +58,19 @@ pub struct Args {
     /// tick) or `MIN..MAX` (the planner chooses).
     #[arg(long)]
     substeps: Option<String>,
+    /// Publish to and take inputs from shared memory (iceoryx2), under
+    /// the scene's name as prefix (docs/ipc.md).
+    #[arg(long)]
+    ipc: bool,
+    /// The services' prefix (implies --ipc; default: the scene's name).
+    #[arg(long)]
+    ipc_prefix: Option<String>,
+    /// iceoryx2's file prefix: processes with different ones never meet.
+    #[arg(long)]
+    ipc_file_prefix: Option<String>,
+    /// A snapshot of the vertex positions every N ticks (0: none).
+    #[arg(long, default_value_t = 10)]
+    snapshot_every: u32,
     /// Turn gravity off (the full voxel model, as soft as one step allows
     /// in bounded mode, otherwise collapses under its own weight).
     #[arg(long)]
@@ -236,6 +249,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             scheduling: !args.no_rt,
             progress: true,
             feed: if clock == ClockKind::Real { traj } else { None },
+            ipc: (args.ipc || args.ipc_prefix.is_some()).then(|| grm::ipc::IpcOptions {
+                prefix: args
+                    .ipc_prefix
+                    .clone()
+                    .unwrap_or_else(|| scene.name.clone()),
+                file_prefix: args.ipc_file_prefix.clone(),
+                snapshot_every: args.snapshot_every,
+            }),
         },
         Some(&INTERRUPTED),
     )?;

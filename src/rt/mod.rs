@@ -57,6 +57,32 @@ pub use report::{Report, Scheduling};
 pub use run::{FIFO_PRIORITY, RunOptions, apply_scheduling, replay, run};
 pub use sim::{Progress, RING_TICKS, RunClock, Sim, SimOptions};
 
+/// What a tick hands to whatever publishes it ([`Outlet::publish`]).
+pub struct TickOut<'a> {
+    /// This tick's record (its publish time, total and miss are not known
+    /// yet).
+    pub record: &'a stats::TickRecord,
+    /// The previous tick's record, complete.
+    pub previous: Option<&'a stats::TickRecord>,
+    pub feedback: &'a crate::model::Feedback,
+    pub model: &'a crate::model::Model,
+    pub state: &'a crate::model::State,
+}
+
+/// Where a tick's inputs come from and its results go, besides the
+/// channels: shared memory ([`crate::ipc::Ports`]), or nothing (`()`).
+/// Both calls are inside the tick and timed with it: they must not
+/// allocate or wait.
+pub trait Outlet {
+    /// Before the tick takes its inputs: bring what arrived into the
+    /// loop's channels.
+    fn poll(&mut self, _controls: &Controls) {}
+    /// While the tick publishes.
+    fn publish(&mut self, _out: &TickOut<'_>) {}
+}
+
+impl Outlet for () {}
+
 /// Which clock a run keeps time on.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum ClockKind {

@@ -116,6 +116,8 @@ pub struct Report {
     pub state_hash: String,
     pub scheduling: Scheduling,
     pub costs_measured: CostsMeasured,
+    /// What the shared-memory ports did (`null` without them).
+    pub ipc: Option<crate::ipc::IpcCounts>,
 }
 
 impl Sim {
@@ -188,6 +190,7 @@ impl Sim {
             record_dropped: t.record_dropped,
             state_hash: format!("{:016x}", self.state_hash()),
             scheduling,
+            ipc: self.ipc_counts,
             costs_measured: CostsMeasured {
                 elastic_ns: per(t.ns.elastic, t.work.elastic),
                 summation_ns: per(t.ns.summation, t.work.summation),

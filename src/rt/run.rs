@@ -33,6 +33,8 @@ pub struct RunOptions {
     /// On the real clock: feed this trajectory's poses from a thread of
     /// its own, at the loop's rate.
     pub feed: Option<Trajectory>,
+    /// Shared-memory services to publish to and take inputs from.
+    pub ipc: Option<crate::ipc::IpcOptions>,
 }
 
 /// Pins the calling thread to `cpu`, asks for SCHED_FIFO at
@@ -118,6 +120,7 @@ pub fn run(
     let limit_ticks = opts.ticks.unwrap_or(u64::MAX);
     let limit_ns = opts.seconds.map_or(u64::MAX, |s| (s * 1e9) as u64);
     let sched = opts.scheduling;
+    let ipc = opts.ipc.clone();
     let origin_rt = origin.clone();
     let rt = std::thread::Builder::new()
         .name("grm-rt".into())
@@ -132,18 +135,46 @@ pub fn run(
                 }
             };
             eprintln!("{}", s.summary);
+            // The ports are made here: they may not cross threads.
+            let mut ports = match ipc
+                .as_ref()
+                .map(|o| crate::ipc::Ports::new(o, sim.model.vertex_capacity()))
+                .transpose()
+            {
+                Ok(p) => p,
+                Err(e) => {
+                    sim.progress.done.store(true, Relaxed);
+                    return Err(e);
+                }
+            };
+            if let Some(o) = &ipc {
+                eprintln!(
+                    "ipc: services {}/{{stats,feedback,snapshot,pose,control}}",
+                    o.prefix
+                );
+            }
             sim.restart_clock();
             if let RunClock::Real { origin } = sim.clock {
                 origin_rt.store(origin, Relaxed);
             }
             while sim.ticks() < limit_ticks && sim.next_start_ns() < limit_ns {
-                if sim.tick().is_none() {
+                let r = match ports.as_mut() {
+                    Some(p) => sim.tick_with(p),
+                    None => sim.tick(),
+                };
+                if r.is_none() {
                     break;
                 }
             }
             sim.end_recording();
+            if let Some(p) = ports.as_mut() {
+                match p.finish(sim.stats().last()) {
+                    Ok(c) => sim.ipc_counts = Some(c),
+                    Err(e) => eprintln!("ipc: {e:#}"),
+                }
+            }
             sim.progress.done.store(true, Relaxed);
-            (sim, s)
+            Ok((sim, s))
         })
         .context("cannot start the loop's thread")?;
     let feeder = match opts.feed {
@@ -188,9 +219,10 @@ pub fn run(
     if show {
         eprintln!();
     }
-    let (sim, sched) = rt
+    let joined = rt
         .join()
         .map_err(|_| anyhow::anyhow!("the loop's thread panicked"))?;
+    let (sim, sched) = joined?;
     if let Some(f) = feeder {
         let _ = f.join();
     }

@@ -191,6 +191,8 @@ pub struct Sim {
     pub(crate) vertices_start: usize,
     pub(crate) voxel_model: bool,
     pub(crate) scene_name: String,
+    /// What the shared-memory ports did, when there were any.
+    pub ipc_counts: Option<crate::ipc::IpcCounts>,
 }
 
 impl Sim {
@@ -253,6 +255,7 @@ impl Sim {
             vertices_start,
             voxel_model: opts.voxel_model,
             scene_name: scene.name.clone(),
+            ipc_counts: None,
             params,
             model,
             state,
@@ -358,9 +361,16 @@ impl Sim {
     /// `None` (and does nothing else) once a stop command has arrived.
     /// Allocates nothing.
     pub fn tick(&mut self) -> Option<TickRecord> {
+        self.tick_with(&mut ())
+    }
+
+    /// [`Sim::tick`], with `outlet` polled before the inputs are taken and
+    /// given the tick's results when it publishes.
+    pub fn tick_with(&mut self, outlet: &mut impl super::Outlet) -> Option<TickRecord> {
         let start = self.next_start;
         self.clock.wait_until(start, self.params.spin_ns);
         let woke = self.clock.now_ns();
+        outlet.poll(&self.controls);
         if let Some(traj) = &self.script {
             let (p, q) = traj.pose_at(start as f64 * 1e-9 * self.params.time_scale);
             self.controls.pose(Pose {
@@ -407,7 +417,7 @@ impl Sim {
                 (self.params.min_substeps, self.params.max_substeps),
             )
         };
-        Some(self.execute(start, woke, steps, None))
+        Some(self.execute(start, woke, steps, None, outlet))
     }
 
     /// Applies commands outside a tick, as a tick would take them (replay:
@@ -436,7 +446,7 @@ impl Sim {
             None => self.mode = None,
         }
         self.clock.charge(self.params.costs.tick_ns as u64);
-        self.execute(start, woke, t.substeps, Some((t.faces, t.ops)))
+        self.execute(start, woke, t.substeps, Some((t.faces, t.ops)), &mut ())
     }
 
     /// Phase costs of `work` on the cost table.
@@ -461,6 +471,7 @@ impl Sim {
         woke: u64,
         steps: u32,
         exact: Option<(u32, u32)>,
+        outlet: &mut impl super::Outlet,
     ) -> TickRecord {
         let tool = self.tool();
         if steps > 0 && steps != self.substeps {
@@ -633,6 +644,13 @@ impl Sim {
             paused: self.paused,
             tool: tool.map(|(t, m)| (m, t.position, t.orientation)),
         }));
+        outlet.publish(&super::TickOut {
+            record: &rec,
+            previous: self.ring.last(),
+            feedback: &feedback,
+            model: &self.model,
+            state: &self.state,
+        });
         self.ring.push(rec);
         self.clock.charge(self.params.costs.publish_ns as u64);
         let end = self.clock.now_ns();

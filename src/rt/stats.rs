@@ -1,11 +1,14 @@
 //! Per-tick statistics: a fixed-size record per tick, a ring of them
 //! reserved at start-up, and a log-linear (HDR) histogram of tick times.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 /// What one tick did, in a fixed-size `#[repr(C)]` record (plain numbers,
 /// no pointers), so it can be copied into a ring or shared memory as is.
 /// Times are ns; `start_ns` counts from the run's start on its clock.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("grm_TickRecord")]
 pub struct TickRecord {
     /// Tick index, from 0.
     pub tick: u64,

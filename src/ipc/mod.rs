@@ -1,0 +1,394 @@
+//! Shared memory (iceoryx2): the loop's streams out (stats, feedback,
+//! snapshots) and its inputs in (tool poses, control), as separate
+//! services under a prefix, so that trackers, viewers and loggers in
+//! other processes attach without touching the loop's timing.
+//!
+//! The [`Ports`] plug into every tick as its [`crate::rt::Outlet`]:
+//!
+//! - **In**, on the loop's own thread (iceoryx2's `ipc` ports are not
+//!   `Send`): before the tick takes its inputs, what arrived on the pose
+//!   and control services goes into the loop's channels. Receiving
+//!   allocates nothing.
+//! - **Out**, through a thread of its own: iceoryx2 0.10 allocates a small
+//!   shared state for every sample it loans, so the tick only hands its
+//!   feedback, the previous tick's complete record and, every few ticks,
+//!   a snapshot (into one of a few buffers reserved at start-up) to the
+//!   publisher thread over bounded channels, and that thread sends them.
+//!   A full channel, no free buffer, or a sample that cannot be loaned
+//!   drops the sample and counts it.
+//!
+//! Every service has safe overflow: a slow subscriber loses its oldest
+//! samples, and no publisher ever waits. Message layouts: [`msg`],
+//! `docs/ipc.md`.
+
+pub mod msg;
+
+use anyhow::Context;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+use crate::cut::ToolMode;
+use crate::rt::stats::TickRecord;
+use crate::rt::{Command, Controls, Outlet, TickOut};
+
+/// Samples a subscriber may hold before its oldest are overwritten.
+pub const SUBSCRIBER_BUFFER: usize = 64;
+
+/// Where the services are and how often snapshots go.
+#[derive(Debug, Clone)]
+pub struct IpcOptions {
+    /// Service names are `<prefix>/stats`, `<prefix>/feedback`, … (the
+    /// scene's name by default).
+    pub prefix: String,
+    /// iceoryx2's file prefix (default `iox2_`): processes with different
+    /// ones never meet (each test uses its own).
+    pub file_prefix: Option<String>,
+    /// A snapshot every this many ticks (0: none).
+    pub snapshot_every: u32,
+}
+
+/// What the ports did, for the report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct IpcCounts {
+    pub poses: u64,
+    pub commands: u64,
+    /// Control messages whose command is not one of the loop's.
+    pub unknown_commands: u64,
+    pub published: u64,
+    /// Samples not sent because none could be loaned.
+    pub dropped: u64,
+    pub snapshots: u64,
+}
+
+type Factory<P, H = ()> = PubSubFactory<ipc::Service, P, H>;
+
+/// Snapshot buffers reserved at start-up and cycled between the loop and
+/// the publisher thread.
+pub const SNAPSHOT_BUFFERS: usize = 3;
+/// Room in the channel of samples to the publisher thread.
+pub const OUT_CAPACITY: usize = 4096;
+/// How long the publisher thread sleeps when nothing waits for it.
+const OUT_POLL: std::time::Duration = std::time::Duration::from_micros(200);
+
+/// A sample on its way from the loop to the publisher thread.
+enum Out {
+    Stats(TickRecord),
+    Feedback(msg::Feedback),
+    /// A buffer of six planes of `stride` floats: rest x, y, z, then
+    /// displacement x, y, z, of the first `header.vertices` vertices (the
+    /// loop copies planes, the publisher thread interleaves).
+    Snapshot(msg::SnapshotHeader, Box<[f32]>),
+}
+
+/// The loop's ports: its inputs, and the way out to the publisher thread.
+pub struct Ports {
+    _node: Node<ipc::Service>,
+    _services: (Factory<msg::Pose>, Factory<msg::Control>),
+    pose: Subscriber<ipc::Service, msg::Pose, ()>,
+    control: Subscriber<ipc::Service, msg::Control, ()>,
+    out: crossbeam_channel::Sender<Out>,
+    free: crossbeam_channel::Receiver<Box<[f32]>>,
+    publisher: Option<std::thread::JoinHandle<anyhow::Result<IpcCounts>>>,
+    snapshot_every: u32,
+    last_mode: u8,
+    pub counts: IpcCounts,
+}
+
+/// iceoryx2's configuration for `opts` (its file prefix).
+pub fn config(opts: &IpcOptions) -> anyhow::Result<Config> {
+    let mut config = Config::default();
+    if let Some(p) = &opts.file_prefix {
+        config.global.prefix = FileName::new(p.as_bytes())
+            .map_err(|e| anyhow::anyhow!("bad iceoryx2 file prefix `{p}`: {e:?}"))?;
+    }
+    Ok(config)
+}
+
+/// The node of a process, with grm's settings: no signal handler of
+/// iceoryx2's own (grm handles Ctrl-C), and dead nodes' files cleaned.
+pub fn node(opts: &IpcOptions, name: &str) -> anyhow::Result<Node<ipc::Service>> {
+    let config = config(opts)?;
+    let name = NodeName::new(name).map_err(|e| anyhow::anyhow!("bad node name: {e:?}"))?;
+    NodeBuilder::new()
+        .name(&name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("cannot create the iceoryx2 node: {e:?}"))
+}
+
+/// The name of service `stream` under `prefix`.
+pub fn service_name(prefix: &str, stream: &str) -> anyhow::Result<ServiceName> {
+    let s = format!("{prefix}/{stream}");
+    ServiceName::new(&s).map_err(|e| anyhow::anyhow!("bad service name `{s}`: {e:?}"))
+}
+
+/// Opens (or creates) publish-subscribe service `$stream` of payload
+/// `$p` (and user header `$h`) with grm's settings: safe overflow, a
+/// buffer of [`SUBSCRIBER_BUFFER`] per subscriber, no history.
+macro_rules! pubsub {
+    ($node:expr, $prefix:expr, $stream:literal, $p:ty) => {
+        pubsub!($node, $prefix, $stream, $p, ())
+    };
+    ($node:expr, $prefix:expr, $stream:literal, $p:ty, $h:ty) => {
+        $node
+            .service_builder(&service_name($prefix, $stream)?)
+            .publish_subscribe::<$p>()
+            .user_header::<$h>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .history_size(0)
+            .open_or_create()
+            .map_err(|e| anyhow::anyhow!("service {}/{}: {e:?}", $prefix, $stream))
+    };
+}
+
+impl Ports {
+    /// Opens the services: the input ports on the calling thread (the
+    /// loop's), the output ports on a publisher thread started here.
+    /// `max_vertices` sizes the snapshot buffers.
+    pub fn new(opts: &IpcOptions, max_vertices: usize) -> anyhow::Result<Ports> {
+        let node = node(opts, "grm-run")?;
+        let p = opts.prefix.as_str();
+        let s_pose = pubsub!(node, p, "pose", msg::Pose)?;
+        let s_control = pubsub!(node, p, "control", msg::Control)?;
+        let any = |e: &dyn core::fmt::Debug| anyhow::anyhow!("{e:?}");
+        let pose = s_pose.subscriber_builder().create().map_err(|e| any(&e))?;
+        let control = s_control
+            .subscriber_builder()
+            .create()
+            .map_err(|e| any(&e))?;
+        let (out, out_rx) = crossbeam_channel::bounded(OUT_CAPACITY);
+        let (free_tx, free) = crossbeam_channel::bounded(SNAPSHOT_BUFFERS);
+        if opts.snapshot_every > 0 {
+            for _ in 0..SNAPSHOT_BUFFERS {
+                let _ = free_tx.send(vec![0f32; 6 * max_vertices.max(1)].into_boxed_slice());
+            }
+        }
+        // The publisher thread makes its own node and ports; it says when
+        // they are ready, so that nothing the loop sends is lost to them.
+        let (ready_tx, ready_rx) = crossbeam_channel::bounded(1);
+        let o = opts.clone();
+        let publisher = std::thread::Builder::new()
+            .name("grm-ipc-out".into())
+            .spawn(move || publish_thread(&o, max_vertices, out_rx, free_tx, ready_tx))
+            .context("cannot start the publisher thread")?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(e),
+            Err(_) => anyhow::bail!("the publisher thread ended before it was ready"),
+        }
+        Ok(Ports {
+            _node: node,
+            _services: (s_pose, s_control),
+            pose,
+            control,
+            out,
+            free,
+            publisher: Some(publisher),
+            snapshot_every: opts.snapshot_every,
+            last_mode: msg::MODE_KEEP,
+            counts: IpcCounts::default(),
+        })
+    }
+
+    fn hand(&mut self, o: Out) {
+        if self.out.try_send(o).is_err() {
+            self.counts.dropped += 1;
+        }
+    }
+
+    /// Sends the last record (it had no next tick to carry it), waits for
+    /// the publisher thread, and adds up what both sides did.
+    pub fn finish(&mut self, last: Option<&TickRecord>) -> anyhow::Result<IpcCounts> {
+        if let Some(r) = last {
+            self.hand(Out::Stats(*r));
+        }
+        // Closing the channel ends the publisher thread once it is empty.
+        let (dead, _) = crossbeam_channel::bounded(1);
+        drop(std::mem::replace(&mut self.out, dead));
+        let out = match self.publisher.take() {
+            Some(h) => h
+                .join()
+                .map_err(|_| anyhow::anyhow!("the publisher thread panicked"))??,
+            None => IpcCounts::default(),
+        };
+        let mut c = self.counts;
+        c.published += out.published;
+        c.dropped += out.dropped;
+        c.snapshots = out.snapshots;
+        self.counts = c;
+        Ok(c)
+    }
+}
+
+/// The publisher thread: its own node and output ports; sends what the
+/// loop hands it, and gives snapshot buffers back.
+fn publish_thread(
+    opts: &IpcOptions,
+    max_vertices: usize,
+    rx: crossbeam_channel::Receiver<Out>,
+    free: crossbeam_channel::Sender<Box<[f32]>>,
+    ready: crossbeam_channel::Sender<anyhow::Result<()>>,
+) -> anyhow::Result<IpcCounts> {
+    let made = (|| -> anyhow::Result<_> {
+        let node = node(opts, "grm-run-out")?;
+        let p = opts.prefix.as_str();
+        let s_stats = pubsub!(node, p, "stats", TickRecord)?;
+        let s_feedback = pubsub!(node, p, "feedback", msg::Feedback)?;
+        let s_snapshot = pubsub!(node, p, "snapshot", [f32], msg::SnapshotHeader)?;
+        let any = |e: &dyn core::fmt::Debug| anyhow::anyhow!("{e:?}");
+        let stats = s_stats.publisher_builder().create().map_err(|e| any(&e))?;
+        let feedback = s_feedback
+            .publisher_builder()
+            .create()
+            .map_err(|e| any(&e))?;
+        let snapshot = s_snapshot
+            .publisher_builder()
+            .initial_max_slice_len(3 * max_vertices.max(1))
+            .create()
+            .map_err(|e| any(&e))?;
+        Ok((
+            node,
+            (s_stats, s_feedback, s_snapshot),
+            stats,
+            feedback,
+            snapshot,
+        ))
+    })();
+    let (_node, _services, stats, feedback, snapshot) = match made {
+        Ok(m) => {
+            let _ = ready.send(Ok(()));
+            m
+        }
+        Err(e) => {
+            let msg = format!("{e:#}");
+            let _ = ready.send(Err(e));
+            anyhow::bail!("{msg}");
+        }
+    };
+    let mut c = IpcCounts::default();
+    loop {
+        let o = match rx.try_recv() {
+            Ok(o) => o,
+            Err(crossbeam_channel::TryRecvError::Empty) => {
+                std::thread::sleep(OUT_POLL);
+                continue;
+            }
+            Err(crossbeam_channel::TryRecvError::Disconnected) => break,
+        };
+        let sent = match o {
+            Out::Stats(r) => stats.send_copy(r).is_ok(),
+            Out::Feedback(f) => feedback.send_copy(f).is_ok(),
+            Out::Snapshot(h, buf) => {
+                let nv = h.vertices as usize;
+                let stride = buf.len() / 6;
+                let plane = |k: usize| &buf[k * stride..k * stride + nv];
+                let (rest, u) = (
+                    [plane(0), plane(1), plane(2)],
+                    [plane(3), plane(4), plane(5)],
+                );
+                let ok = match snapshot.loan_slice_uninit(3 * nv) {
+                    Ok(mut s) => {
+                        *s.user_header_mut() = h;
+                        let s = s.write_from_fn(|i| {
+                            let (v, c) = (i / 3, i % 3);
+                            rest[c][v] + u[c][v]
+                        });
+                        s.send().is_ok()
+                    }
+                    Err(_) => false,
+                };
+                let _ = free.try_send(buf);
+                if ok {
+                    c.snapshots += 1;
+                }
+                ok
+            }
+        };
+        if sent {
+            c.published += 1;
+        } else {
+            c.dropped += 1;
+        }
+    }
+    Ok(c)
+}
+
+fn mode_command(mode: u8) -> Option<Command> {
+    Some(match mode {
+        msg::MODE_OFF => Command::Tool(None),
+        msg::MODE_PUSH => Command::Tool(Some(ToolMode::Push)),
+        msg::MODE_BLADE => Command::Tool(Some(ToolMode::Blade)),
+        msg::MODE_GRASP => Command::Tool(Some(ToolMode::Grasp)),
+        _ => return None,
+    })
+}
+
+impl Outlet for Ports {
+    fn poll(&mut self, controls: &Controls) {
+        while let Ok(Some(s)) = self.control.receive() {
+            match s.command() {
+                Some(c) => {
+                    self.counts.commands += 1;
+                    controls.command(c);
+                }
+                None => self.counts.unknown_commands += 1,
+            }
+        }
+        while let Ok(Some(s)) = self.pose.receive() {
+            let p = *s;
+            self.counts.poses += 1;
+            if p.mode != msg::MODE_KEEP && p.mode != self.last_mode {
+                if let Some(c) = mode_command(p.mode) {
+                    controls.command(c);
+                }
+                self.last_mode = p.mode;
+            }
+            controls.pose(crate::rt::Pose {
+                seq: p.seq,
+                position: p.position,
+                orientation: p.orientation,
+            });
+        }
+    }
+
+    fn publish(&mut self, out: &TickOut<'_>) {
+        if let Some(prev) = out.previous {
+            self.hand(Out::Stats(*prev));
+        }
+        let r = out.record;
+        self.hand(Out::Feedback(msg::Feedback {
+            tick: r.tick,
+            time_ns: r.start_ns,
+            force: out.feedback.force,
+            torque: out.feedback.torque,
+            contacts: out.feedback.contacts,
+            tool: r.tool,
+            _pad: [0; 3],
+        }));
+        if self.snapshot_every > 0 && r.tick.is_multiple_of(self.snapshot_every as u64) {
+            let nv = out.model.vertex_count();
+            match self.free.try_recv() {
+                Ok(mut buf) if buf.len() >= 6 * nv => {
+                    // Six straight copies; the publisher thread interleaves.
+                    let stride = buf.len() / 6;
+                    for c in 0..3 {
+                        buf[c * stride..c * stride + nv].copy_from_slice(&out.model.rest[c][..nv]);
+                        buf[(3 + c) * stride..(3 + c) * stride + nv]
+                            .copy_from_slice(&out.state.u[c][..nv]);
+                    }
+                    let h = msg::SnapshotHeader {
+                        tick: r.tick,
+                        time_ns: r.start_ns,
+                        vertices: nv as u32,
+                        elements: r.elements,
+                    };
+                    self.hand(Out::Snapshot(h, buf));
+                }
+                _ => self.counts.dropped += 1,
+            }
+        }
+    }
+}

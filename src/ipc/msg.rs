@@ -1,0 +1,137 @@
+//! The messages on grm's shared-memory services: `#[repr(C)]`, plain
+//! numbers, matched across processes and languages by their `type_name`,
+//! size and alignment. `docs/ipc.md` documents every field.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Reaction on the tool, every tick (service `<prefix>/feedback`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("grm_Feedback")]
+pub struct Feedback {
+    /// The loop's tick.
+    pub tick: u64,
+    /// The tick's scheduled start, ns from the run's start.
+    pub time_ns: u64,
+    /// Force on the tool, N, in the grid's frame.
+    pub force: [f64; 3],
+    /// Torque on the tool about its position, N·m.
+    pub torque: [f64; 3],
+    /// Vertices the tool pushed out this tick.
+    pub contacts: u32,
+    /// 1 when a tool took part in the tick.
+    pub tool: u8,
+    pub _pad: [u8; 3],
+}
+
+/// A tool pose from a tracker (service `<prefix>/pose`, in).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("grm_Pose")]
+pub struct Pose {
+    /// Increasing per tracker.
+    pub seq: u64,
+    /// The tracker's clock when the pose was taken, ns (its own epoch).
+    pub timestamp_ns: u64,
+    /// The tool's centre, m, in the grid's frame.
+    pub position: [f32; 3],
+    /// Unit quaternion `[w, x, y, z]`.
+    pub orientation: [f32; 4],
+    /// [`MODE_KEEP`], [`MODE_OFF`], [`MODE_PUSH`], [`MODE_BLADE`] or
+    /// [`MODE_GRASP`].
+    pub mode: u8,
+    /// Buttons pressed, one bit each (not used by the loop yet).
+    pub buttons: u8,
+    pub _pad: [u8; 10],
+}
+
+/// Leave the tool's mode as it is.
+pub const MODE_KEEP: u8 = 0;
+/// Take the tool away.
+pub const MODE_OFF: u8 = 1;
+pub const MODE_PUSH: u8 = 2;
+pub const MODE_BLADE: u8 = 3;
+pub const MODE_GRASP: u8 = 4;
+
+/// A command to the loop (service `<prefix>/control`, in).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("grm_Control")]
+pub struct Control {
+    /// Increasing per sender.
+    pub seq: u64,
+    /// 1 pause, 2 resume, 3 reset, 4 tool off, 5 push, 6 blade, 7 grasp,
+    /// 8 stop (see [`Control::command`]).
+    pub command: u32,
+    pub _pad: u32,
+}
+
+impl Control {
+    /// The loop's command for `command`, if it is one.
+    pub fn command(&self) -> Option<crate::rt::Command> {
+        use crate::cut::ToolMode;
+        use crate::rt::Command;
+        Some(match self.command {
+            1 => Command::Pause,
+            2 => Command::Resume,
+            3 => Command::Reset,
+            4 => Command::Tool(None),
+            5 => Command::Tool(Some(ToolMode::Push)),
+            6 => Command::Tool(Some(ToolMode::Blade)),
+            7 => Command::Tool(Some(ToolMode::Grasp)),
+            8 => Command::Stop,
+            _ => return None,
+        })
+    }
+}
+
+/// The user header of a snapshot (service `<prefix>/snapshot`), whose
+/// payload is `f32` vertex positions, `x y z` per vertex.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("grm_SnapshotHeader")]
+pub struct SnapshotHeader {
+    pub tick: u64,
+    pub time_ns: u64,
+    /// Vertices in the payload (it holds `3 × vertices` floats; some
+    /// bindings report a slice's length in bytes, so it is carried here).
+    pub vertices: u32,
+    /// Elements of the model at the tick.
+    pub elements: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rt::stats::TickRecord;
+    use core::mem::{align_of, size_of};
+
+    #[test]
+    fn layouts_are_the_documented_ones() {
+        // docs/ipc.md gives these sizes, alignments and names; another
+        // language's client is written from them.
+        let name = |n: &str| n.to_string();
+        // SAFETY: `type_name` only reads the derive's constant.
+        unsafe {
+            assert_eq!(name(TickRecord::type_name()), "grm_TickRecord");
+            assert_eq!(name(Feedback::type_name()), "grm_Feedback");
+            assert_eq!(name(Pose::type_name()), "grm_Pose");
+            assert_eq!(name(Control::type_name()), "grm_Control");
+            assert_eq!(name(SnapshotHeader::type_name()), "grm_SnapshotHeader");
+        }
+        assert_eq!(
+            (size_of::<TickRecord>(), align_of::<TickRecord>()),
+            (160, 8)
+        );
+        assert_eq!((size_of::<Feedback>(), align_of::<Feedback>()), (72, 8));
+        assert_eq!((size_of::<Pose>(), align_of::<Pose>()), (56, 8));
+        assert_eq!((size_of::<Control>(), align_of::<Control>()), (16, 8));
+        assert_eq!(
+            (size_of::<SnapshotHeader>(), align_of::<SnapshotHeader>()),
+            (24, 8)
+        );
+        assert_eq!(core::mem::offset_of!(Pose, mode), 44);
+        assert_eq!(core::mem::offset_of!(Feedback, contacts), 64);
+        assert_eq!(core::mem::offset_of!(TickRecord, miss), 156);
+    }
+}
