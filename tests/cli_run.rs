@@ -73,6 +73,8 @@ fn the_report_has_exactly_the_documented_keys() {
         "capacity_events",
         "poses",
         "rejected_poses",
+        "too_fast_poses",
+        "parked",
         "commands",
         "record_dropped",
         "state_hash",

@@ -8,13 +8,12 @@ use std::time::{Duration, Instant};
 
 use grm::config;
 use grm::ipc::{self, IpcOptions, msg};
-use grm::rt::stats::TickRecord;
 use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions};
 
 fn options(test: &str) -> IpcOptions {
     IpcOptions {
         prefix: format!("grm-test/{test}"),
-        file_prefix: Some(format!("grmt_{}_{test}_", std::process::id())),
+        file_prefix: Some(format!("grmt_{test}_")),
         snapshot_every: 5,
     }
 }
@@ -41,26 +40,11 @@ fn poses_in_feedback_stats_and_snapshots_out_control_stops() {
 
     // The tracker, the viewer and the logger: this thread.
     let node = ipc::node(&opts, "test-client").unwrap();
-    macro_rules! service {
-        ($stream:literal, $p:ty) => {
-            service!($stream, $p, ())
-        };
-        ($stream:literal, $p:ty, $h:ty) => {
-            node.service_builder(&ipc::service_name(&opts.prefix, $stream).unwrap())
-                .publish_subscribe::<$p>()
-                .user_header::<$h>()
-                .enable_safe_overflow(true)
-                .subscriber_max_buffer_size(ipc::SUBSCRIBER_BUFFER)
-                .history_size(0)
-                .open_or_create()
-                .unwrap()
-        };
-    }
-    let s_pose = service!("pose", msg::Pose);
-    let s_control = service!("control", msg::Control);
-    let s_stats = service!("stats", TickRecord);
-    let s_feedback = service!("feedback", msg::Feedback);
-    let s_snapshot = service!("snapshot", [f32], msg::SnapshotHeader);
+    let s_pose = ipc::services::pose(&node, &opts.prefix).unwrap();
+    let s_control = ipc::services::control(&node, &opts.prefix).unwrap();
+    let s_stats = ipc::services::stats(&node, &opts.prefix).unwrap();
+    let s_feedback = ipc::services::feedback(&node, &opts.prefix).unwrap();
+    let s_snapshot = ipc::services::snapshot(&node, &opts.prefix).unwrap();
     let pose = s_pose.publisher_builder().create().unwrap();
     let control = s_control.publisher_builder().create().unwrap();
     let stats = s_stats.subscriber_builder().create().unwrap();

@@ -414,3 +414,43 @@ fn a_real_clock_run_replays_to_the_same_state() {
     assert_eq!(again.state_hash, original.state_hash);
     assert_eq!(again.separations, original.separations);
 }
+
+#[test]
+fn jumps_are_rejected_and_a_silent_tracker_parks_the_tool() {
+    let s = scene("cube-32");
+    let (mut sim, c) = virtual_sim(&s, None);
+    let pose = |seq, x: f32| Pose {
+        seq,
+        position: [x, 0.016, 0.040],
+        orientation: [1.0, 0.0, 0.0, 0.0],
+    };
+    c.pose(pose(1, 0.016));
+    run(&mut sim, 1);
+    // 1 m in one 1 ms tick: 1000 m/s, far above the 2 m/s limit.
+    c.pose(pose(2, 1.016));
+    let r = run(&mut sim, 1);
+    assert_eq!((r.poses, r.too_fast_poses), (2, 1));
+    // 1 mm in a tick is 1 m/s: taken.
+    c.pose(pose(3, 0.017));
+    let r = run(&mut sim, 1);
+    assert_eq!(r.too_fast_poses, 1);
+    assert_eq!(sim.stats().last().unwrap().tool, 1);
+    // Silent for longer than the 250 ms timeout: parked.
+    let r = run(&mut sim, 300);
+    assert_eq!(r.parked, 1);
+    assert_eq!(sim.stats().last().unwrap().tool, 0);
+    assert_eq!(
+        sim.stats()
+            .iter()
+            .rev()
+            .take(40)
+            .filter(|t| t.tool == 1)
+            .count(),
+        0
+    );
+    // A pose after parking is taken wherever it is.
+    c.pose(pose(4, 0.030));
+    let r = run(&mut sim, 1);
+    assert_eq!((r.too_fast_poses, r.parked), (1, 1));
+    assert_eq!(sim.stats().last().unwrap().tool, 1);
+}

@@ -198,7 +198,7 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
     let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
     let opts = IpcOptions {
         prefix: "grm-test/alloc".into(),
-        file_prefix: Some(format!("grmt_{}_alloc_", std::process::id())),
+        file_prefix: Some("grmt_alloc_".to_string()),
         snapshot_every: 2,
     };
     let (mut sim, _controls) = Sim::new(
@@ -212,22 +212,8 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
     let mut ports = ipc::Ports::new(&opts, sim.model.vertex_capacity()).unwrap();
     // A tracker and a viewer attached before the ticks start.
     let node = ipc::node(&opts, "alloc-client").unwrap();
-    let s_pose = node
-        .service_builder(&ipc::service_name(&opts.prefix, "pose").unwrap())
-        .publish_subscribe::<msg::Pose>()
-        .enable_safe_overflow(true)
-        .subscriber_max_buffer_size(ipc::SUBSCRIBER_BUFFER)
-        .history_size(0)
-        .open_or_create()
-        .unwrap();
-    let s_fb = node
-        .service_builder(&ipc::service_name(&opts.prefix, "feedback").unwrap())
-        .publish_subscribe::<msg::Feedback>()
-        .enable_safe_overflow(true)
-        .subscriber_max_buffer_size(ipc::SUBSCRIBER_BUFFER)
-        .history_size(0)
-        .open_or_create()
-        .unwrap();
+    let s_pose = ipc::services::pose(&node, &opts.prefix).unwrap();
+    let s_fb = ipc::services::feedback(&node, &opts.prefix).unwrap();
     let pose = s_pose.publisher_builder().create().unwrap();
     let fb = s_fb.subscriber_builder().create().unwrap();
     let send = |z: f32| {

@@ -3,8 +3,10 @@
 mod bench;
 mod cut;
 mod inspect;
+mod log;
 mod replay;
 mod run;
+mod track;
 
 use std::process::ExitCode;
 
@@ -36,6 +38,12 @@ enum Command {
     /// Rerun a recording made by `grm run --record` and check that it
     /// ends in the same state.
     Replay(replay::Args),
+    /// An external tool tracker: publish poses to a running loop over
+    /// shared memory and print the feedback force.
+    Track(track::Args),
+    /// An external logger: write every stats record of a running loop to
+    /// CSV, and a summary at the end.
+    Log(log::Args),
 }
 
 /// Exit status when an invariant fails.
@@ -51,6 +59,8 @@ pub fn main() -> ExitCode {
         Command::Cut(args) => cut::run(args),
         Command::Run(args) => run::run(*args),
         Command::Replay(args) => replay::run(args),
+        Command::Track(args) => track::run(args),
+        Command::Log(args) => log::run(args),
     };
     match result {
         Ok(code) => code,

@@ -257,6 +257,10 @@ pub struct RealtimeFile {
     pub min_substeps: i64,
     /// Most model steps per tick (default: `min_substeps`).
     pub max_substeps: Option<i64>,
+    /// Fastest tool motion between poses, m/s (default: `2`).
+    pub max_tool_speed: f64,
+    /// No pose for this long parks the tool, ms (default: `250`; 0: never).
+    pub pose_timeout_ms: f64,
     /// Faces released per tick whatever the budget (default: `16`).
     pub min_faces: i64,
     /// Reconstruction operations per tick whatever the budget (default:
@@ -279,6 +283,8 @@ impl Default for RealtimeFile {
             reconstruction_share: p.reconstruction_share,
             min_substeps: p.min_substeps as i64,
             max_substeps: None,
+            max_tool_speed: p.max_tool_speed,
+            pose_timeout_ms: p.pose_timeout_ns as f64 / 1e6,
             min_faces: p.min_faces as i64,
             min_operations: p.min_operations as i64,
             spin_us: p.spin_ns as f64 / 1e3,

@@ -186,6 +186,18 @@ fn rt_params(
         (min_substeps as i64, 64),
         "the most substeps (at least min_substeps)",
     )? as u32;
+    let max_tool_speed = ctx.range(
+        &p.k("max_tool_speed"),
+        r.max_tool_speed,
+        (0.0, true, 1e4),
+        "the tool's top speed (m/s)",
+    )?;
+    let pose_timeout_ms = ctx.range(
+        &p.k("pose_timeout_ms"),
+        r.pose_timeout_ms,
+        (0.0, false, 1e7),
+        "the pose timeout (ms)",
+    )?;
     let min_faces = ctx.int(
         &p.k("min_faces"),
         r.min_faces,
@@ -227,6 +239,8 @@ fn rt_params(
         reconstruction_share,
         min_substeps,
         max_substeps,
+        max_tool_speed,
+        pose_timeout_ns: (pose_timeout_ms * 1e6).round() as u64,
         min_faces,
         min_operations,
         spin_ns: (spin_us * 1e3).round() as u64,

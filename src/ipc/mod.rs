@@ -32,8 +32,14 @@ use crate::cut::ToolMode;
 use crate::rt::stats::TickRecord;
 use crate::rt::{Command, Controls, Outlet, TickOut};
 
-/// Samples a subscriber may hold before its oldest are overwritten.
-pub const SUBSCRIBER_BUFFER: usize = 64;
+/// Samples a subscriber may hold before its oldest are overwritten, per
+/// service: 4 s of stats at 1 kHz (a logger can be descheduled for a
+/// while), a quarter second of feedback, two snapshots (each is a whole
+/// model's positions), 64 poses and control messages.
+pub const STATS_BUFFER: usize = 4096;
+pub const FEEDBACK_BUFFER: usize = 256;
+pub const SNAPSHOT_BUFFER: usize = 2;
+pub const INPUT_BUFFER: usize = 64;
 
 /// Where the services are and how often snapshots go.
 #[derive(Debug, Clone)]
@@ -126,22 +132,60 @@ pub fn service_name(prefix: &str, stream: &str) -> anyhow::Result<ServiceName> {
 
 /// Opens (or creates) publish-subscribe service `$stream` of payload
 /// `$p` (and user header `$h`) with grm's settings: safe overflow, a
-/// buffer of [`SUBSCRIBER_BUFFER`] per subscriber, no history.
+/// buffer of `$buffer` per subscriber, no history.
 macro_rules! pubsub {
-    ($node:expr, $prefix:expr, $stream:literal, $p:ty) => {
-        pubsub!($node, $prefix, $stream, $p, ())
+    ($node:expr, $prefix:expr, $stream:literal, $p:ty, $buffer:expr) => {
+        pubsub!($node, $prefix, $stream, $p, (), $buffer)
     };
-    ($node:expr, $prefix:expr, $stream:literal, $p:ty, $h:ty) => {
+    ($node:expr, $prefix:expr, $stream:literal, $p:ty, $h:ty, $buffer:expr) => {
         $node
             .service_builder(&service_name($prefix, $stream)?)
             .publish_subscribe::<$p>()
             .user_header::<$h>()
             .enable_safe_overflow(true)
-            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .subscriber_max_buffer_size($buffer)
             .history_size(0)
             .open_or_create()
             .map_err(|e| anyhow::anyhow!("service {}/{}: {e:?}", $prefix, $stream))
     };
+}
+
+/// The services, opened (or created) with grm's settings: what a client
+/// process (a tracker, a logger, a viewer) makes its ports from.
+pub mod services {
+    use super::*;
+
+    pub fn stats(node: &Node<ipc::Service>, prefix: &str) -> anyhow::Result<Factory<TickRecord>> {
+        pubsub!(node, prefix, "stats", TickRecord, STATS_BUFFER)
+    }
+    pub fn feedback(
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> anyhow::Result<Factory<msg::Feedback>> {
+        pubsub!(node, prefix, "feedback", msg::Feedback, FEEDBACK_BUFFER)
+    }
+    pub fn snapshot(
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> anyhow::Result<Factory<[f32], msg::SnapshotHeader>> {
+        pubsub!(
+            node,
+            prefix,
+            "snapshot",
+            [f32],
+            msg::SnapshotHeader,
+            SNAPSHOT_BUFFER
+        )
+    }
+    pub fn pose(node: &Node<ipc::Service>, prefix: &str) -> anyhow::Result<Factory<msg::Pose>> {
+        pubsub!(node, prefix, "pose", msg::Pose, INPUT_BUFFER)
+    }
+    pub fn control(
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> anyhow::Result<Factory<msg::Control>> {
+        pubsub!(node, prefix, "control", msg::Control, INPUT_BUFFER)
+    }
 }
 
 impl Ports {
@@ -151,8 +195,8 @@ impl Ports {
     pub fn new(opts: &IpcOptions, max_vertices: usize) -> anyhow::Result<Ports> {
         let node = node(opts, "grm-run")?;
         let p = opts.prefix.as_str();
-        let s_pose = pubsub!(node, p, "pose", msg::Pose)?;
-        let s_control = pubsub!(node, p, "control", msg::Control)?;
+        let s_pose = services::pose(&node, p)?;
+        let s_control = services::control(&node, p)?;
         let any = |e: &dyn core::fmt::Debug| anyhow::anyhow!("{e:?}");
         let pose = s_pose.subscriber_builder().create().map_err(|e| any(&e))?;
         let control = s_control
@@ -235,9 +279,9 @@ fn publish_thread(
     let made = (|| -> anyhow::Result<_> {
         let node = node(opts, "grm-run-out")?;
         let p = opts.prefix.as_str();
-        let s_stats = pubsub!(node, p, "stats", TickRecord)?;
-        let s_feedback = pubsub!(node, p, "feedback", msg::Feedback)?;
-        let s_snapshot = pubsub!(node, p, "snapshot", [f32], msg::SnapshotHeader)?;
+        let s_stats = services::stats(&node, p)?;
+        let s_feedback = services::feedback(&node, p)?;
+        let s_snapshot = services::snapshot(&node, p)?;
         let any = |e: &dyn core::fmt::Debug| anyhow::anyhow!("{e:?}");
         let stats = s_stats.publisher_builder().create().map_err(|e| any(&e))?;
         let feedback = s_feedback

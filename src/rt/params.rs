@@ -80,6 +80,12 @@ pub struct RtParams {
     /// default: it adds elements, so work, to a loop already overloaded.
     pub min_faces: u32,
     pub min_operations: u32,
+    /// Fastest a tool may move between two poses, m/s (default: `2`): a
+    /// pose further from the last one is rejected as a jump.
+    pub max_tool_speed: f64,
+    /// With no pose for this long the tool is parked (taken away until a
+    /// pose arrives), ns (default: 250 ms; 0: never).
+    pub pose_timeout_ns: u64,
     /// The last part of the wait that is spun rather than slept, ns
     /// (default: 50 µs).
     pub spin_ns: u64,
@@ -96,6 +102,8 @@ impl Default for RtParams {
             reconstruction_share: 0.25,
             min_substeps: 1,
             max_substeps: 1,
+            max_tool_speed: 2.0,
+            pose_timeout_ns: 250_000_000,
             min_faces: 16,
             min_operations: 0,
             spin_ns: 50_000,

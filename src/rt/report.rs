@@ -105,9 +105,13 @@ pub struct Report {
     pub pending_faces_end: usize,
     pub max_queue: u32,
     pub capacity_events: u64,
-    /// Poses taken, and rejected as non-finite or not of unit rotation.
+    /// Poses taken; rejected as non-finite or not of unit rotation;
+    /// rejected as jumps faster than `max_tool_speed`; and times the tool
+    /// was parked for want of poses (`pose_timeout_ms`).
     pub poses: u64,
     pub rejected_poses: u64,
+    pub too_fast_poses: u64,
+    pub parked: u64,
     pub commands: u64,
     /// Events the recorder could not take (a recording with any is not
     /// replayable).
@@ -186,6 +190,8 @@ impl Sim {
             capacity_events: ct.capacity_events,
             poses: t.poses,
             rejected_poses: t.rejected_poses,
+            too_fast_poses: t.too_fast_poses,
+            parked: t.parked,
             commands: t.commands,
             record_dropped: t.record_dropped,
             state_hash: format!("{:016x}", self.state_hash()),

@@ -196,8 +196,36 @@ pub fn run(
         .ticks
         .or(opts.seconds.map(|s| (s * 1e9 / period as f64) as u64));
     let mut stop_sent = false;
+    // Bad input from outside is said once per kind, here (the loop only
+    // counts it).
+    let mut said = [false; 3];
     while !progress.done.load(Relaxed) {
         std::thread::sleep(Duration::from_millis(100));
+        for (k, (n, what)) in [
+            (
+                &progress.bad_poses,
+                "a pose that is not finite or not a unit rotation",
+            ),
+            (
+                &progress.jumps,
+                "a pose further than the tool's top speed allows (max_tool_speed)",
+            ),
+            (
+                &progress.parked,
+                "no pose for pose_timeout_ms: the tool is parked until one arrives",
+            ),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if !said[k] && n.load(Relaxed) > 0 {
+                said[k] = true;
+                if show {
+                    eprintln!();
+                }
+                eprintln!("run: {what} (rejected and counted in the report; said once)");
+            }
+        }
         if !stop_sent && interrupt.is_some_and(|f| f.load(Relaxed)) {
             stop_sent = controls.command(Command::Stop);
             if show {

@@ -113,6 +113,11 @@ impl PhaseClock for RunClock {
 pub struct Progress {
     pub ticks: AtomicU64,
     pub misses: AtomicU64,
+    /// Poses rejected as bad (non-finite, not a unit rotation), as jumps,
+    /// and times the tool was parked for want of poses.
+    pub bad_poses: AtomicU64,
+    pub jumps: AtomicU64,
+    pub parked: AtomicU64,
     pub elements: AtomicU32,
     pub queue: AtomicU32,
     pub done: AtomicBool,
@@ -152,6 +157,8 @@ pub(crate) struct Totals {
     pub substeps_max: u32,
     pub poses: u64,
     pub rejected_poses: u64,
+    pub too_fast_poses: u64,
+    pub parked: u64,
     pub commands: u64,
     pub record_dropped: u64,
     pub max_queue: u32,
@@ -171,6 +178,10 @@ pub struct Sim {
     pub(crate) shape: ToolShape,
     mode: Option<ToolMode>,
     pose: Option<([f32; 3], [f32; 4])>,
+    /// When the pose was taken (run clock), and whether the tool is
+    /// parked for want of newer ones.
+    pose_at: u64,
+    parked: bool,
     paused: bool,
     stopped: bool,
     pub(crate) planner: Planner,
@@ -229,6 +240,8 @@ impl Sim {
             shape,
             mode,
             pose: None,
+            pose_at: 0,
+            parked: false,
             paused: false,
             stopped: false,
             planner: Planner::new(
@@ -344,7 +357,47 @@ impl Sim {
         }
     }
 
+    /// A pose that arrived at the tick starting at `now`: kept unless it
+    /// is not finite, not a unit rotation, or further from the last one
+    /// than the tool's top speed allows since then.
+    fn take_pose(&mut self, p: Pose, now: u64) {
+        self.totals.poses += 1;
+        let finite = p
+            .position
+            .iter()
+            .chain(&p.orientation)
+            .all(|x| x.is_finite());
+        let norm = p.orientation.iter().map(|x| x * x).sum::<f32>();
+        if !finite || (norm - 1.0).abs() >= 1e-3 {
+            self.totals.rejected_poses += 1;
+            self.progress
+                .bad_poses
+                .store(self.totals.rejected_poses, Relaxed);
+            return;
+        }
+        if let Some((last, _)) = self.pose
+            && !self.parked
+        {
+            let d2: f32 = (0..3).map(|k| (p.position[k] - last[k]).powi(2)).sum();
+            let dt = (now - self.pose_at).max(self.params.period_ns()) as f64 * 1e-9;
+            let reach = self.params.max_tool_speed * dt * self.params.time_scale;
+            if d2 as f64 > reach * reach {
+                self.totals.too_fast_poses += 1;
+                self.progress
+                    .jumps
+                    .store(self.totals.too_fast_poses, Relaxed);
+                return;
+            }
+        }
+        self.pose = Some((p.position, p.orientation));
+        self.pose_at = now;
+        self.parked = false;
+    }
+
     fn tool(&self) -> Option<(Tool, ToolMode)> {
+        if self.parked {
+            return None;
+        }
         let (position, orientation) = self.pose?;
         Some((
             Tool {
@@ -388,18 +441,13 @@ impl Sim {
         }
         let (pose, _) = self.inputs.latest_pose();
         if let Some(p) = pose {
-            self.totals.poses += 1;
-            let finite = p
-                .position
-                .iter()
-                .chain(&p.orientation)
-                .all(|x| x.is_finite());
-            let norm = p.orientation.iter().map(|x| x * x).sum::<f32>();
-            if finite && (norm - 1.0).abs() < 1e-3 {
-                self.pose = Some((p.position, p.orientation));
-            } else {
-                self.totals.rejected_poses += 1;
-            }
+            self.take_pose(p, start);
+        }
+        let timeout = self.params.pose_timeout_ns;
+        if self.pose.is_some() && !self.parked && timeout > 0 && start - self.pose_at > timeout {
+            self.parked = true;
+            self.totals.parked += 1;
+            self.progress.parked.store(self.totals.parked, Relaxed);
         }
         self.clock.charge(self.params.costs.tick_ns as u64);
         let budget = self.params.budget_ns() as f64;

@@ -1,0 +1,143 @@
+//! `grm track [--trajectory FILE]`: an external tool tracker. It publishes
+//! poses on the loop's `pose` service at its own rate, from a scripted
+//! trajectory (standing in for a haptic device or an optical tracker),
+//! and prints the feedback force the loop sends back.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use grm::config::trajectory;
+use grm::cut::ToolMode;
+use grm::ipc::{self, IpcOptions, msg};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The poses to send (RON keyframes; default: the embedded demo's
+    /// scalpel). Positions in voxels use `--scene`'s voxel size.
+    #[arg(long)]
+    trajectory: Option<PathBuf>,
+    /// The scene, for the services' prefix and the voxel size (default:
+    /// the embedded demo).
+    #[arg(long)]
+    scene: Option<String>,
+    /// The services' prefix (default: the scene's name).
+    #[arg(long)]
+    ipc_prefix: Option<String>,
+    /// iceoryx2's file prefix (as given to `grm run`).
+    #[arg(long)]
+    ipc_file_prefix: Option<String>,
+    /// Poses per second.
+    #[arg(long, default_value_t = 1000.0)]
+    rate: f64,
+    /// Stop after this long (default: the trajectory's duration plus 0.5 s).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// Times the trajectory with the loop's time scale (simulated seconds
+    /// per second).
+    #[arg(long, default_value_t = 1.0)]
+    time_scale: f64,
+}
+
+fn mode_code(m: ToolMode) -> u8 {
+    match m {
+        ToolMode::Push => msg::MODE_PUSH,
+        ToolMode::Blade => msg::MODE_BLADE,
+        ToolMode::Grasp => msg::MODE_GRASP,
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        args.rate.is_finite() && args.rate > 0.0 && args.rate <= 100_000.0,
+        "--rate must be in (0, 100000], got {}",
+        args.rate
+    );
+    anyhow::ensure!(
+        args.time_scale.is_finite() && args.time_scale > 0.0,
+        "--time-scale must be positive"
+    );
+    let (scene, traj) =
+        super::run::scene_and_trajectory(args.scene.as_deref(), args.trajectory.as_deref())?;
+    let traj = match traj {
+        Some(t) => t,
+        None => trajectory::parse(
+            grm::config::DEMO_TRAJECTORY,
+            std::path::Path::new(grm::config::DEMO_TRAJECTORY_NAME),
+            scene.grid.voxel_size(),
+        )?,
+    };
+    let opts = IpcOptions {
+        prefix: args
+            .ipc_prefix
+            .clone()
+            .unwrap_or_else(|| scene.name.clone()),
+        file_prefix: args.ipc_file_prefix.clone(),
+        snapshot_every: 0,
+    };
+    let node = ipc::node(&opts, "grm-track")?;
+    let s_pose = ipc::services::pose(&node, &opts.prefix)?;
+    let s_feedback = ipc::services::feedback(&node, &opts.prefix)?;
+    let pose = s_pose
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("pose publisher: {e:?}"))?;
+    let feedback = s_feedback
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("feedback subscriber: {e:?}"))?;
+    let seconds = args
+        .seconds
+        .unwrap_or(traj.duration() / args.time_scale + 0.5);
+    let period = Duration::from_secs_f64(1.0 / args.rate);
+    eprintln!(
+        "track: {}/pose at {} Hz for {seconds:.1} s ({} keyframes, mode {:?})",
+        opts.prefix,
+        args.rate,
+        traj.len(),
+        traj.mode
+    );
+    let t0 = Instant::now();
+    let (mut seq, mut received, mut contact_ticks) = (0u64, 0u64, 0u64);
+    let (mut max_force, mut last_print) = (0f64, Instant::now());
+    let mut next = t0;
+    while t0.elapsed().as_secs_f64() < seconds {
+        let t = t0.elapsed().as_secs_f64() * args.time_scale;
+        let (p, q) = traj.pose_at(t);
+        seq += 1;
+        let _ = pose.send_copy(msg::Pose {
+            seq,
+            timestamp_ns: t0.elapsed().as_nanos() as u64,
+            position: p,
+            orientation: q,
+            mode: mode_code(traj.mode),
+            ..msg::Pose::default()
+        });
+        while let Ok(Some(f)) = feedback.receive() {
+            received += 1;
+            let m = f.force.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if f.contacts > 0 {
+                contact_ticks += 1;
+            }
+            max_force = max_force.max(m);
+            if last_print.elapsed() >= Duration::from_secs(1) {
+                last_print = Instant::now();
+                println!(
+                    "tick {} force ({:+.4}, {:+.4}, {:+.4}) N, |F| {m:.4} N, {} contacts",
+                    f.tick, f.force[0], f.force[1], f.force[2], f.contacts
+                );
+            }
+        }
+        next += period;
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        } else {
+            next = now;
+        }
+    }
+    println!(
+        "track: {seq} poses sent; {received} feedback samples, {contact_ticks} in contact, largest |F| {max_force:.4} N"
+    );
+    Ok(ExitCode::SUCCESS)
+}

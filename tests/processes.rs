@@ -1,0 +1,261 @@
+//! The loop and its clients as separate processes over shared memory:
+//! `grm run`, `grm track` and `grm log`, each test on its own iceoryx2
+//! file prefix. No timing is asserted: what arrived, what moved, what was
+//! counted.
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+fn grm(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_grm"));
+    c.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
+    c
+}
+
+fn finish(child: Child, what: &str) -> (String, String) {
+    let out = child.wait_with_output().unwrap();
+    let (o, e) = (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    );
+    assert!(out.status.success(), "{what} failed:\n{o}\n{e}");
+    (o, e)
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// The scene's ball (4 voxels) pressing 10 voxels into the top of
+/// cube-32, held.
+const PRESS: &str = "Trajectory(keyframes: [
+    (t: 0.0, position: (16, 16, 38)),
+    (t: 0.8, position: (16, 16, 26)),
+    (t: 60.0, position: (16, 16, 26)),
+])";
+
+/// Far above cube:16 (which, generated, has no anchors and falls away):
+/// never touches it.
+const AWAY: &str = "Trajectory(keyframes: [(t: 0.0, position: (8, 8, 60))])";
+
+#[test]
+fn a_tracker_moves_the_tool_and_a_logger_gets_every_tick() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    std::fs::write(d("press.ron"), PRESS).unwrap();
+    let fp = "grmp_a_".to_string();
+    let ipc = ["--ipc-prefix", "e2e", "--ipc-file-prefix", fp.as_str()];
+    let log = grm(&[
+        &[
+            "log",
+            "--csv",
+            &d("ticks.csv"),
+            "--summary",
+            &d("log.json"),
+            "--idle",
+            "1.5",
+        ][..],
+        &ipc[..],
+    ]
+    .concat())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let run = grm(&[
+        &[
+            "run",
+            "configs/scenes/cube-32.ron",
+            "--seconds",
+            "3",
+            "--no-rt",
+            "--report",
+            &d("run.json"),
+        ][..],
+        &ipc[..],
+    ]
+    .concat())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let track = grm(&[
+        &[
+            "track",
+            "--scene",
+            "configs/scenes/cube-32.ron",
+            "--trajectory",
+            &d("press.ron"),
+            "--seconds",
+            "2.2",
+        ][..],
+        &ipc[..],
+    ]
+    .concat())
+    .spawn()
+    .unwrap();
+    let (track_out, _) = finish(track, "grm track");
+    finish(run, "grm run");
+    let (log_out, _) = finish(log, "grm log");
+
+    let r = json(Path::new(&d("run.json")));
+    let ticks = r["ticks"].as_u64().unwrap();
+    assert!(ticks > 1000, "{r:#}");
+    // Poses arrived and moved the tool; the tissue deformed under it.
+    assert!(r["ipc"]["poses"].as_u64().unwrap() > 100, "{r:#}");
+    assert_eq!(r["rejected_poses"], 0);
+    assert_eq!(r["too_fast_poses"], 0);
+    // The tracker felt the tissue: a non-zero force while in contact.
+    let last = track_out.lines().last().unwrap();
+    let contact: u64 = last
+        .split(", ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let force: f64 = last.rsplit(' ').nth(1).unwrap().parse().unwrap();
+    assert!(contact > 100 && force > 0.0, "{track_out}");
+    // The logger: a row for every tick, in one run, none missed.
+    let s = json(Path::new(&d("log.json")));
+    assert_eq!(s["records"].as_u64().unwrap(), ticks, "{s:#}\n{log_out}");
+    assert_eq!(s["missed"], 0);
+    assert_eq!(s["runs"].as_array().unwrap().len(), 1);
+    let csv = std::fs::read_to_string(d("ticks.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len() as u64, ticks);
+    for (i, row) in rows.iter().enumerate() {
+        let tick: u64 = row.split(',').nth(1).unwrap().parse().unwrap();
+        assert_eq!(tick, i as u64, "row {i}");
+    }
+    // The tool took part in the ticks while the tracker ran.
+    let tool_col = grm::rt::stats::TickRecord::CSV_HEADER
+        .split(',')
+        .position(|c| c == "tool")
+        .unwrap()
+        + 1;
+    let with_tool = rows
+        .iter()
+        .filter(|r| r.split(',').nth(tool_col) == Some("1"))
+        .count();
+    assert!(with_tool > 500, "{with_tool} ticks with the tool");
+}
+
+#[test]
+fn killed_clients_change_nothing_for_the_loop_and_new_ones_attach() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    std::fs::write(d("away.ron"), AWAY).unwrap();
+    let fp = "grmp_k_".to_string();
+    let ipc = ["--ipc-prefix", "kill", "--ipc-file-prefix", fp.as_str()];
+    // On the virtual clock the loop's ticks and misses are exact: the
+    // same with or without clients coming and going (the tool is kept
+    // away from the tissue, so its work does not depend on them).
+    let ticks = "150000";
+    let run = grm(&[
+        &[
+            "run",
+            "cube:16",
+            "--clock",
+            "virtual",
+            "--ticks",
+            ticks,
+            "--report",
+            &d("run.json"),
+        ][..],
+        &ipc[..],
+    ]
+    .concat())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(400));
+    let away = d("away.ron");
+    let track_args = [
+        &[
+            "track",
+            "--scene",
+            "cube:16",
+            "--trajectory",
+            &away,
+            "--seconds",
+            "30",
+        ][..],
+        &ipc[..],
+    ]
+    .concat();
+    let log1 = grm(&[
+        &["log", "--csv", &d("a.csv"), "--seconds", "30"][..],
+        &ipc[..],
+    ]
+    .concat())
+    .spawn()
+    .unwrap();
+    let mut track1 = grm(&track_args).spawn().unwrap();
+    let mut log1 = log1;
+    std::thread::sleep(Duration::from_millis(700));
+    track1.kill().unwrap(); // SIGKILL
+    log1.kill().unwrap();
+    let _ = track1.wait();
+    let _ = log1.wait();
+    // New ones attach (and clean up after the dead).
+    let track2 = grm(&[
+        &[
+            "track",
+            "--scene",
+            "cube:16",
+            "--trajectory",
+            &d("away.ron"),
+            "--seconds",
+            "1.0",
+        ][..],
+        &ipc[..],
+    ]
+    .concat())
+    .spawn()
+    .unwrap();
+    let log2 = grm(&[
+        &[
+            "log",
+            "--csv",
+            &d("b.csv"),
+            "--summary",
+            &d("b.json"),
+            "--idle",
+            "1.0",
+        ][..],
+        &ipc[..],
+    ]
+    .concat())
+    .spawn()
+    .unwrap();
+    let (t2, _) = finish(track2, "second grm track");
+    finish(run, "grm run");
+    finish(log2, "second grm log");
+    let r = json(Path::new(&d("run.json")));
+    assert_eq!(r["ticks"], 150_000, "{r:#}");
+    assert_eq!(r["deadline_misses"], 0);
+    assert!(r["ipc"]["poses"].as_u64().unwrap() > 0);
+    assert!(t2.contains("poses sent"), "{t2}");
+    let b = json(Path::new(&d("b.json")));
+    assert!(
+        b["records"].as_u64().unwrap() > 0,
+        "the new logger attached: {b:#}"
+    );
+    // No dead node is left behind once the new clients have started.
+    let opts = grm::ipc::IpcOptions {
+        prefix: "kill".into(),
+        file_prefix: Some(fp.clone()),
+        snapshot_every: 0,
+    };
+    let config = grm::ipc::config(&opts).unwrap();
+    let mut dead = 0;
+    iceoryx2::prelude::Node::<iceoryx2::prelude::ipc::Service>::list(&config, |n| {
+        if matches!(n, iceoryx2::prelude::NodeState::Dead(_)) {
+            dead += 1;
+        }
+        iceoryx2::prelude::CallbackProgression::Continue
+    })
+    .unwrap();
+    assert_eq!(dead, 0, "dead nodes left");
+}
