@@ -259,3 +259,89 @@ fn killed_clients_change_nothing_for_the_loop_and_new_ones_attach() {
     .unwrap();
     assert_eq!(dead, 0, "dead nodes left");
 }
+
+/// The venv with the Python tracker's pinned requirements, made on first
+/// use under `target/` (the README's test command sets it up this way).
+fn python_tracker_env() -> std::path::PathBuf {
+    let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("py-tracker");
+    let py = venv.join("bin/python");
+    let ready = py.exists()
+        && Command::new(&py)
+            .args(["-c", "import iceoryx2"])
+            .status()
+            .is_ok_and(|s| s.success());
+    if !ready {
+        let ok = Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .expect("python3 to make a venv");
+        assert!(ok.success(), "python3 -m venv failed");
+        let out = Command::new(venv.join("bin/pip"))
+            .args(["install", "--quiet", "-r", "tools/tracker/requirements.txt"])
+            .output()
+            .expect("pip");
+        assert!(
+            out.status.success(),
+            "pip install: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    py
+}
+
+#[test]
+fn the_python_tracker_moves_the_tool_and_feels_the_tissue() {
+    let py = python_tracker_env();
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    std::fs::write(d("press.ron"), PRESS).unwrap();
+    let fp = "grmp_py_".to_string();
+    let ipc = ["--ipc-prefix", "e2e-py", "--ipc-file-prefix", fp.as_str()];
+    let run = grm(&[
+        &[
+            "run",
+            "configs/scenes/cube-32.ron",
+            "--seconds",
+            "3",
+            "--no-rt",
+            "--report",
+            &d("run.json"),
+        ][..],
+        &ipc[..],
+    ]
+    .concat())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let track = Command::new(&py)
+        .args([
+            "tools/tracker/track.py",
+            "--trajectory",
+            &d("press.ron"),
+            "--seconds",
+            "2.2",
+        ])
+        .args(ipc)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (out, _) = finish(track, "track.py");
+    finish(run, "grm run");
+    let r = json(Path::new(&d("run.json")));
+    assert!(r["ipc"]["poses"].as_u64().unwrap() > 100, "{r:#}");
+    assert_eq!(r["rejected_poses"], 0);
+    let last = out.lines().last().unwrap();
+    let contact: u64 = last
+        .split(", ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let force: f64 = last.rsplit(' ').nth(1).unwrap().parse().unwrap();
+    assert!(contact > 100 && force > 0.0, "{out}");
+}

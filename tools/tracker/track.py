@@ -1,0 +1,201 @@
+#!/usr/bin/env python3
+"""grm's tool tracker in Python: publishes tool poses to a running
+`grm run --ipc` loop over iceoryx2 shared memory at its own rate, from a
+scripted trajectory (a RON keyframe file, as `grm track --trajectory`
+reads), and prints the feedback force the loop sends back.
+
+    python tools/tracker/track.py --trajectory FILE --ipc-prefix NAME
+        [--ipc-file-prefix P] [--voxel-size 0.001] [--rate 1000]
+        [--seconds S] [--time-scale 1]
+
+The message layouts are docs/ipc.md's; they match grm's by type name,
+size and alignment (checked at start-up).
+"""
+
+import argparse
+import ctypes
+import math
+import re
+import sys
+import time
+
+import iceoryx2 as iox2
+
+
+class Pose(ctypes.Structure):
+    """grm_Pose: 56 bytes, align 8 (docs/ipc.md)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("timestamp_ns", ctypes.c_uint64),
+        ("position", ctypes.c_float * 3),
+        ("orientation", ctypes.c_float * 4),
+        ("mode", ctypes.c_uint8),
+        ("buttons", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 10),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The name grm's services match on."""
+        return "grm_Pose"
+
+
+class Feedback(ctypes.Structure):
+    """grm_Feedback: 72 bytes, align 8 (docs/ipc.md)."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("time_ns", ctypes.c_uint64),
+        ("force", ctypes.c_double * 3),
+        ("torque", ctypes.c_double * 3),
+        ("contacts", ctypes.c_uint32),
+        ("tool", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 3),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The name grm's services match on."""
+        return "grm_Feedback"
+
+
+MODES = {"Push": 2, "Blade": 3, "Grasp": 4}
+# Subscriber buffers of grm's services (grm::ipc::{INPUT,FEEDBACK}_BUFFER):
+# a client must open them with the same settings.
+INPUT_BUFFER = 64
+FEEDBACK_BUFFER = 256
+
+NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+
+
+def load_trajectory(path, voxel_size):
+    """Keyframes `(t, position, orientation)` in metres, and the mode, from
+    a trajectory file of docs/config.md (comments, `units`, `mode` and
+    keyframes; the tool shape is the loop's business)."""
+    text = re.sub(r"//[^\n]*", "", open(path, encoding="utf-8").read())
+    scale = 1.0 if re.search(r"units\s*:\s*Metres", text) else voxel_size
+    mode = re.search(r"mode\s*:\s*(Push|Blade|Grasp)", text)
+    frames = []
+    pat = (
+        r"\(\s*t\s*:\s*(" + NUM + r")\s*,\s*position\s*:\s*\(\s*(" + NUM + r")\s*,\s*("
+        + NUM + r")\s*,\s*(" + NUM + r")\s*\)(?:\s*,\s*orientation\s*:\s*\(\s*(" + NUM
+        + r")\s*,\s*(" + NUM + r")\s*,\s*(" + NUM + r")\s*,\s*(" + NUM + r")\s*\))?\s*,?\s*\)"
+    )
+    for m in re.finditer(pat, text):
+        t = float(m.group(1))
+        p = [float(m.group(k)) * scale for k in (2, 3, 4)]
+        q = [float(m.group(k)) for k in (5, 6, 7, 8)] if m.group(5) else [1.0, 0.0, 0.0, 0.0]
+        n = math.sqrt(sum(x * x for x in q))
+        frames.append((t, p, [x / n for x in q]))
+    if not frames:
+        sys.exit(f"track.py: {path}: no keyframes found")
+    return frames, MODES[mode.group(1)] if mode else MODES["Push"]
+
+
+def pose_at(frames, t):
+    """Linear positions, normalised linear orientations (shorter arc)."""
+    if t <= frames[0][0]:
+        return frames[0][1], frames[0][2]
+    for (t0, p0, q0), (t1, p1, q1) in zip(frames, frames[1:]):
+        if t < t1:
+            s = (t - t0) / (t1 - t0)
+            if sum(a * b for a, b in zip(q0, q1)) < 0:
+                q1 = [-x for x in q1]
+            p = [a + (b - a) * s for a, b in zip(p0, p1)]
+            q = [a + (b - a) * s for a, b in zip(q0, q1)]
+            n = math.sqrt(sum(x * x for x in q))
+            return p, [x / n for x in q]
+    return frames[-1][1], frames[-1][2]
+
+
+def open_service(node, prefix, stream, payload, buffer):
+    """A grm service, opened with grm's settings."""
+    return (
+        node.service_builder(iox2.ServiceName.new(f"{prefix}/{stream}"))
+        .publish_subscribe(payload)
+        .enable_safe_overflow(True)
+        .subscriber_max_buffer_size(buffer)
+        .history_size(0)
+        .open_or_create()
+    )
+
+
+def main():
+    """Send poses, print the feedback."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--trajectory", required=True)
+    ap.add_argument("--ipc-prefix", required=True)
+    ap.add_argument("--ipc-file-prefix")
+    ap.add_argument("--voxel-size", type=float, default=0.001)
+    ap.add_argument("--rate", type=float, default=1000.0)
+    ap.add_argument("--seconds", type=float)
+    ap.add_argument("--time-scale", type=float, default=1.0)
+    a = ap.parse_args()
+    assert ctypes.sizeof(Pose) == 56 and ctypes.alignment(Pose) == 8
+    assert ctypes.sizeof(Feedback) == 72 and ctypes.alignment(Feedback) == 8
+    frames, mode = load_trajectory(a.trajectory, a.voxel_size)
+    seconds = a.seconds if a.seconds is not None else frames[-1][0] / a.time_scale + 0.5
+
+    iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
+    config = iox2.config.global_config()
+    if a.ipc_file_prefix:
+        config.global_cfg.prefix = iox2.FileName.new(a.ipc_file_prefix)
+    node = (
+        iox2.NodeBuilder.new()
+        .config(config)
+        .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+        .create(iox2.ServiceType.Ipc)
+    )
+    pose_pub = open_service(node, a.ipc_prefix, "pose", Pose, INPUT_BUFFER).publisher_builder().create()
+    feedback_sub = (
+        open_service(node, a.ipc_prefix, "feedback", Feedback, FEEDBACK_BUFFER)
+        .subscriber_builder()
+        .create()
+    )
+    print(f"track.py: {a.ipc_prefix}/pose at {a.rate:g} Hz for {seconds:.1f} s "
+          f"({len(frames)} keyframes)", file=sys.stderr)
+    period = 1.0 / a.rate
+    t0 = time.monotonic()
+    seq = received = contact = 0
+    max_force = 0.0
+    last_print = t0
+    nxt = t0
+    while time.monotonic() - t0 < seconds:
+        now = time.monotonic()
+        p, q = pose_at(frames, (now - t0) * a.time_scale)
+        seq += 1
+        sample = pose_pub.loan_uninit()
+        sample = sample.write_payload(Pose(
+            seq=seq,
+            timestamp_ns=int((now - t0) * 1e9),
+            position=(ctypes.c_float * 3)(*p),
+            orientation=(ctypes.c_float * 4)(*q),
+            mode=mode,
+        ))
+        sample.send()
+        while True:
+            s = feedback_sub.receive()
+            if s is None:
+                break
+            f = s.payload().contents
+            received += 1
+            m = math.sqrt(sum(x * x for x in f.force))
+            contact += f.contacts > 0
+            max_force = max(max_force, m)
+            if now - last_print >= 1.0:
+                last_print = now
+                print(f"tick {f.tick} force ({f.force[0]:+.4f}, {f.force[1]:+.4f}, "
+                      f"{f.force[2]:+.4f}) N, |F| {m:.4f} N, {f.contacts} contacts", flush=True)
+        nxt += period
+        delay = nxt - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        else:
+            nxt = time.monotonic()
+    print(f"track.py: {seq} poses sent; {received} feedback samples, {contact} in contact, "
+          f"largest |F| {max_force:.4f} N", flush=True)
+
+
+if __name__ == "__main__":
+    main()
