@@ -126,7 +126,8 @@ pub fn default_scene() -> Scene {
 pub fn demo() -> (Scene, trajectory::Trajectory) {
     let mut scene = parse(DEMO_SCENE, Path::new(DEMO_SCENE_NAME), None)
         .expect("the embedded demo scene is valid (checked by a test)");
-    scene.name = "block (embedded demo)".into();
+    // Also the default prefix of its shared-memory services.
+    scene.name = "demo-block".into();
     let traj = trajectory::parse(
         DEMO_TRAJECTORY,
         Path::new(DEMO_TRAJECTORY_NAME),

@@ -18,7 +18,11 @@
 //!    channels that the tick only `try_recv`s; the newest pose wins. The
 //!    recorder's channel is `try_send`: a full one drops the event and
 //!    counts it (`record_dropped`), and a recording with drops is refused
-//!    by replay. No locks, no I/O, no system calls but the clock.
+//!    by replay. No locks, no I/O, no system calls but the clock. An
+//!    [`Outlet`]'s `poll` and `publish` run inside the tick under the same
+//!    rules: the shared-memory ports ([`crate::ipc::Ports`]) receive on
+//!    the loop's thread and hand what they send to a publisher thread
+//!    (`tests/step_allocates_nothing.rs` counts those ticks too).
 //! 3. **Absolute deadlines.** Tick `k` is scheduled at a multiple of the
 //!    period from the start (`CLOCK_MONOTONIC`); the thread sleeps to
 //!    `start − spin` with `clock_nanosleep(TIMER_ABSTIME)` and spins the
