@@ -13,6 +13,28 @@ fn grm(args: &[&str]) -> Command {
     c
 }
 
+/// Starts `cmd` with its stderr going to `err`.
+fn spawn(mut cmd: Command, err: &str) -> Child {
+    cmd.stderr(std::fs::File::create(err).unwrap());
+    cmd.spawn().unwrap()
+}
+
+/// Waits until `err` (a process's stderr) says `needle`: the process is
+/// ready (its ports made), whatever the machine's speed.
+fn wait_for(err: &str, needle: &str) {
+    let t0 = std::time::Instant::now();
+    while !std::fs::read_to_string(err)
+        .unwrap_or_default()
+        .contains(needle)
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "{err} never said `{needle}`"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 fn finish(child: Child, what: &str) -> (String, String) {
     let out = child.wait_with_output().unwrap();
     let (o, e) = (
@@ -46,8 +68,10 @@ fn a_tracker_moves_the_tool_and_a_logger_gets_every_tick() {
     std::fs::write(d("press.ron"), PRESS).unwrap();
     let fp = "grmp_a_".to_string();
     let ipc = ["--ipc-prefix", "e2e", "--ipc-file-prefix", fp.as_str()];
-    let log = grm(&[
-        &[
+    let with = |args: &[&str]| grm(&[args, &ipc[..]].concat());
+    let (log_err, run_err) = (d("log.err"), d("run.err"));
+    let log = spawn(
+        with(&[
             "log",
             "--csv",
             &d("ticks.csv"),
@@ -55,15 +79,12 @@ fn a_tracker_moves_the_tool_and_a_logger_gets_every_tick() {
             &d("log.json"),
             "--idle",
             "1.5",
-        ][..],
-        &ipc[..],
-    ]
-    .concat())
-    .spawn()
-    .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    let run = grm(&[
-        &[
+        ]),
+        &log_err,
+    );
+    wait_for(&log_err, "log:");
+    let run = spawn(
+        with(&[
             "run",
             "configs/scenes/cube-32.ron",
             "--seconds",
@@ -71,31 +92,25 @@ fn a_tracker_moves_the_tool_and_a_logger_gets_every_tick() {
             "--no-rt",
             "--report",
             &d("run.json"),
-        ][..],
-        &ipc[..],
-    ]
-    .concat())
-    .spawn()
-    .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    let track = grm(&[
-        &[
-            "track",
-            "--scene",
-            "configs/scenes/cube-32.ron",
-            "--trajectory",
-            &d("press.ron"),
-            "--seconds",
-            "2.2",
-        ][..],
-        &ipc[..],
-    ]
-    .concat())
+        ]),
+        &run_err,
+    );
+    wait_for(&run_err, "ipc: services");
+    let track = with(&[
+        "track",
+        "--scene",
+        "configs/scenes/cube-32.ron",
+        "--trajectory",
+        &d("press.ron"),
+        "--seconds",
+        "2.2",
+    ])
     .spawn()
     .unwrap();
     let (track_out, _) = finish(track, "grm track");
     finish(run, "grm run");
     let (log_out, _) = finish(log, "grm log");
+    let log_out = log_out + &std::fs::read_to_string(&log_err).unwrap();
 
     let r = json(Path::new(&d("run.json")));
     let ticks = r["ticks"].as_u64().unwrap();
@@ -152,9 +167,11 @@ fn killed_clients_change_nothing_for_the_loop_and_new_ones_attach() {
     // On the virtual clock the loop's ticks and misses are exact: the
     // same with or without clients coming and going (the tool is kept
     // away from the tissue, so its work does not depend on them).
-    let ticks = "150000";
-    let run = grm(&[
-        &[
+    let ticks = "300000";
+    let with = |args: &[&str]| grm(&[args, &ipc[..]].concat());
+    let e = |n: &str| d(&format!("{n}.err"));
+    let run = spawn(
+        with(&[
             "run",
             "cube:16",
             "--clock",
@@ -163,59 +180,37 @@ fn killed_clients_change_nothing_for_the_loop_and_new_ones_attach() {
             ticks,
             "--report",
             &d("run.json"),
-        ][..],
-        &ipc[..],
-    ]
-    .concat())
-    .spawn()
-    .unwrap();
-    std::thread::sleep(Duration::from_millis(400));
+        ]),
+        &e("run"),
+    );
+    wait_for(&e("run"), "ipc: services");
     let away = d("away.ron");
-    let track_args = [
-        &[
+    let track = |secs: &str| {
+        with(&[
             "track",
             "--scene",
             "cube:16",
             "--trajectory",
             &away,
             "--seconds",
-            "30",
-        ][..],
-        &ipc[..],
-    ]
-    .concat();
-    let log1 = grm(&[
-        &["log", "--csv", &d("a.csv"), "--seconds", "30"][..],
-        &ipc[..],
-    ]
-    .concat())
-    .spawn()
-    .unwrap();
-    let mut track1 = grm(&track_args).spawn().unwrap();
-    let mut log1 = log1;
-    std::thread::sleep(Duration::from_millis(700));
+            secs,
+        ])
+    };
+    let mut log1 = spawn(
+        with(&["log", "--csv", &d("a.csv"), "--seconds", "60"]),
+        &e("log1"),
+    );
+    let mut track1 = spawn(track("60"), &e("track1"));
+    wait_for(&e("log1"), "log:");
+    wait_for(&e("track1"), "track:");
+    std::thread::sleep(Duration::from_millis(300));
     track1.kill().unwrap(); // SIGKILL
     log1.kill().unwrap();
     let _ = track1.wait();
     let _ = log1.wait();
     // New ones attach (and clean up after the dead).
-    let track2 = grm(&[
-        &[
-            "track",
-            "--scene",
-            "cube:16",
-            "--trajectory",
-            &d("away.ron"),
-            "--seconds",
-            "1.0",
-        ][..],
-        &ipc[..],
-    ]
-    .concat())
-    .spawn()
-    .unwrap();
-    let log2 = grm(&[
-        &[
+    let log2 = spawn(
+        with(&[
             "log",
             "--csv",
             &d("b.csv"),
@@ -223,17 +218,17 @@ fn killed_clients_change_nothing_for_the_loop_and_new_ones_attach() {
             &d("b.json"),
             "--idle",
             "1.0",
-        ][..],
-        &ipc[..],
-    ]
-    .concat())
-    .spawn()
-    .unwrap();
+            "--seconds",
+            "60",
+        ]),
+        &e("log2"),
+    );
+    let track2 = track("1.0").spawn().unwrap();
     let (t2, _) = finish(track2, "second grm track");
     finish(run, "grm run");
     finish(log2, "second grm log");
     let r = json(Path::new(&d("run.json")));
-    assert_eq!(r["ticks"], 150_000, "{r:#}");
+    assert_eq!(r["ticks"], 300_000, "{r:#}");
     assert_eq!(r["deadline_misses"], 0);
     assert!(r["ipc"]["poses"].as_u64().unwrap() > 0);
     assert!(t2.contains("poses sent"), "{t2}");
@@ -298,22 +293,24 @@ fn the_python_tracker_moves_the_tool_and_feels_the_tissue() {
     std::fs::write(d("press.ron"), PRESS).unwrap();
     let fp = "grmp_py_".to_string();
     let ipc = ["--ipc-prefix", "e2e-py", "--ipc-file-prefix", fp.as_str()];
-    let run = grm(&[
-        &[
-            "run",
-            "configs/scenes/cube-32.ron",
-            "--seconds",
-            "3",
-            "--no-rt",
-            "--report",
-            &d("run.json"),
-        ][..],
-        &ipc[..],
-    ]
-    .concat())
-    .spawn()
-    .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    let run_err = d("run.err");
+    let run = spawn(
+        grm(&[
+            &[
+                "run",
+                "configs/scenes/cube-32.ron",
+                "--seconds",
+                "3",
+                "--no-rt",
+                "--report",
+                &d("run.json"),
+            ][..],
+            &ipc[..],
+        ]
+        .concat()),
+        &run_err,
+    );
+    wait_for(&run_err, "ipc: services");
     let track = Command::new(&py)
         .args([
             "tools/tracker/track.py",

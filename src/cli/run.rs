@@ -151,8 +151,14 @@ pub fn parse_substeps(s: &str) -> anyhow::Result<(u32, u32)> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let (mut scene, traj) =
+    let (mut scene, mut traj) =
         scene_and_trajectory(args.scene.as_deref(), args.trajectory.as_deref())?;
+    let ipc_on = args.ipc || args.ipc_prefix.is_some();
+    if ipc_on && args.trajectory.is_none() {
+        // With shared memory and no trajectory asked for, the tool is a
+        // tracker's (not the demo's scalpel).
+        traj = None;
+    }
     override_timing(&mut scene, args.rate, args.budget_us)?;
     if let Some(x) = args.time_scale {
         anyhow::ensure!(
@@ -249,7 +255,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             scheduling: !args.no_rt,
             progress: true,
             feed: if clock == ClockKind::Real { traj } else { None },
-            ipc: (args.ipc || args.ipc_prefix.is_some()).then(|| grm::ipc::IpcOptions {
+            ipc: ipc_on.then(|| grm::ipc::IpcOptions {
                 prefix: args
                     .ipc_prefix
                     .clone()

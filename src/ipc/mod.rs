@@ -62,7 +62,9 @@ pub struct IpcCounts {
     /// Control messages whose command is not one of the loop's.
     pub unknown_commands: u64,
     pub published: u64,
-    /// Samples not sent because none could be loaned.
+    /// Samples not sent (the channel to the publisher thread full, no free
+    /// snapshot buffer, no sample to loan) and commands the loop's channel
+    /// could not take.
     pub dropped: u64,
     pub snapshots: u64,
 }
@@ -98,6 +100,8 @@ pub struct Ports {
     publisher: Option<std::thread::JoinHandle<anyhow::Result<IpcCounts>>>,
     snapshot_every: u32,
     last_mode: u8,
+    /// A snapshot buffer whose hand-over failed, used first next time.
+    spare: Option<Box<[f32]>>,
     pub counts: IpcCounts,
 }
 
@@ -233,13 +237,24 @@ impl Ports {
             publisher: Some(publisher),
             snapshot_every: opts.snapshot_every,
             last_mode: msg::MODE_KEEP,
+            spare: None,
             counts: IpcCounts::default(),
         })
     }
 
     fn hand(&mut self, o: Out) {
-        if self.out.try_send(o).is_err() {
-            self.counts.dropped += 1;
+        use crossbeam_channel::TrySendError::{Disconnected, Full};
+        match self.out.try_send(o) {
+            Ok(()) => {}
+            Err(Full(o) | Disconnected(o)) => {
+                self.counts.dropped += 1;
+                // A snapshot's buffer is kept for the next one (freeing it
+                // here would shrink the pool, and free on the loop's
+                // thread).
+                if let Out::Snapshot(_, buf) = o {
+                    self.spare = Some(buf);
+                }
+            }
         }
     }
 
@@ -276,6 +291,19 @@ fn publish_thread(
     free: crossbeam_channel::Sender<Box<[f32]>>,
     ready: crossbeam_channel::Sender<anyhow::Result<()>>,
 ) -> anyhow::Result<IpcCounts> {
+    // Started from the loop's thread, this one inherited its pinning and
+    // SCHED_FIFO: give both up, so that it never holds the loop's CPU.
+    // SAFETY: plain calls on this thread with valid arguments.
+    unsafe {
+        let param = libc::sched_param { sched_priority: 0 };
+        libc::sched_setscheduler(0, libc::SCHED_OTHER, &param);
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        for cpu in 0..n {
+            libc::CPU_SET(cpu, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+    }
     let made = (|| -> anyhow::Result<_> {
         let node = node(opts, "grm-run-out")?;
         let p = opts.prefix.as_str();
@@ -375,8 +403,11 @@ impl Outlet for Ports {
         while let Ok(Some(s)) = self.control.receive() {
             match s.command() {
                 Some(c) => {
-                    self.counts.commands += 1;
-                    controls.command(c);
+                    if controls.command(c) {
+                        self.counts.commands += 1;
+                    } else {
+                        self.counts.dropped += 1;
+                    }
                 }
                 None => self.counts.unknown_commands += 1,
             }
@@ -384,10 +415,12 @@ impl Outlet for Ports {
         while let Ok(Some(s)) = self.pose.receive() {
             let p = *s;
             self.counts.poses += 1;
-            if p.mode != msg::MODE_KEEP && p.mode != self.last_mode {
-                if let Some(c) = mode_command(p.mode) {
-                    controls.command(c);
-                }
+            // A mode change is a tool command; one the channel could not
+            // take is tried again with the next pose.
+            if p.mode != msg::MODE_KEEP
+                && p.mode != self.last_mode
+                && mode_command(p.mode).is_none_or(|c| controls.command(c))
+            {
                 self.last_mode = p.mode;
             }
             controls.pose(crate::rt::Pose {
@@ -414,8 +447,9 @@ impl Outlet for Ports {
         }));
         if self.snapshot_every > 0 && r.tick.is_multiple_of(self.snapshot_every as u64) {
             let nv = out.model.vertex_count();
-            match self.free.try_recv() {
-                Ok(mut buf) if buf.len() >= 6 * nv => {
+            let buf = self.spare.take().or_else(|| self.free.try_recv().ok());
+            match buf {
+                Some(mut buf) if buf.len() >= 6 * nv => {
                     // Six straight copies; the publisher thread interleaves.
                     let stride = buf.len() / 6;
                     for c in 0..3 {
@@ -431,7 +465,13 @@ impl Outlet for Ports {
                     };
                     self.hand(Out::Snapshot(h, buf));
                 }
-                _ => self.counts.dropped += 1,
+                // Too short cannot happen (buffers hold the model's vertex
+                // capacity); kept, not freed here, if it did.
+                Some(buf) => {
+                    self.spare = Some(buf);
+                    self.counts.dropped += 1;
+                }
+                None => self.counts.dropped += 1,
             }
         }
     }

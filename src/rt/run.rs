@@ -212,7 +212,7 @@ pub fn run(
             ),
             (
                 &progress.parked,
-                "no pose for pose_timeout_ms: the tool is parked until one arrives",
+                "no acceptable pose for pose_timeout_ms: the tool is parked until one arrives",
             ),
         ]
         .into_iter()
