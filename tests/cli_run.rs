@@ -21,6 +21,13 @@ fn ok(out: &std::process::Output) {
     );
 }
 
+/// The keys of a JSON object, sorted.
+fn keys(v: &serde_json::Value) -> Vec<&str> {
+    let mut k: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    k.sort_unstable();
+    k
+}
+
 fn report(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -41,8 +48,6 @@ fn the_report_has_exactly_the_documented_keys() {
     ]);
     ok(&out);
     let v = report(&r);
-    let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
-    keys.sort_unstable();
     let mut expected = [
         "scene",
         "model",
@@ -83,24 +88,13 @@ fn the_report_has_exactly_the_documented_keys() {
         "ipc",
     ];
     expected.sort_unstable();
-    assert_eq!(keys, expected);
-    let mut t: Vec<&str> = v["tick_us"]
-        .as_object()
-        .unwrap()
-        .keys()
-        .map(String::as_str)
-        .collect();
-    t.sort_unstable();
-    assert_eq!(t, ["max", "mean", "p50", "p90", "p99", "p999"]);
-    let mut p: Vec<&str> = v["phases_us"]
-        .as_object()
-        .unwrap()
-        .keys()
-        .map(String::as_str)
-        .collect();
-    p.sort_unstable();
+    assert_eq!(keys(&v), expected);
     assert_eq!(
-        p,
+        keys(&v["tick_us"]),
+        ["max", "mean", "p50", "p90", "p99", "p999"]
+    );
+    assert_eq!(
+        keys(&v["phases_us"]),
         [
             "collision",
             "elastic",
@@ -111,15 +105,8 @@ fn the_report_has_exactly_the_documented_keys() {
             "update"
         ]
     );
-    let mut s: Vec<&str> = v["scheduling"]
-        .as_object()
-        .unwrap()
-        .keys()
-        .map(String::as_str)
-        .collect();
-    s.sort_unstable();
     assert_eq!(
-        s,
+        keys(&v["scheduling"]),
         [
             "memory_locked",
             "pinned_cpu",

@@ -45,6 +45,22 @@ fn finish(child: Child, what: &str) -> (String, String) {
     (o, e)
 }
 
+/// Ticks in contact and the largest force, from a tracker's last line
+/// (`… N feedback samples, C in contact, largest |F| F N`; `grm track` and
+/// `track.py` print the same).
+fn felt(out: &str) -> (u64, f64) {
+    let last = out.lines().last().unwrap_or_default();
+    let field = |i: usize| last.split(", ").nth(i).unwrap_or_default();
+    let contact = field(1)
+        .split_whitespace()
+        .next()
+        .unwrap_or("0")
+        .parse()
+        .unwrap();
+    let force = last.rsplit(' ').nth(1).unwrap_or("0").parse().unwrap();
+    (contact, force)
+}
+
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -120,17 +136,7 @@ fn a_tracker_moves_the_tool_and_a_logger_gets_every_tick() {
     assert_eq!(r["rejected_poses"], 0);
     assert_eq!(r["too_fast_poses"], 0);
     // The tracker felt the tissue: a non-zero force while in contact.
-    let last = track_out.lines().last().unwrap();
-    let contact: u64 = last
-        .split(", ")
-        .nth(1)
-        .unwrap()
-        .split_whitespace()
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
-    let force: f64 = last.rsplit(' ').nth(1).unwrap().parse().unwrap();
+    let (contact, force) = felt(&track_out);
     assert!(contact > 100 && force > 0.0, "{track_out}");
     // The logger: a row for every tick, in one run, none missed.
     let s = json(Path::new(&d("log.json")));
@@ -329,16 +335,6 @@ fn the_python_tracker_moves_the_tool_and_feels_the_tissue() {
     let r = json(Path::new(&d("run.json")));
     assert!(r["ipc"]["poses"].as_u64().unwrap() > 100, "{r:#}");
     assert_eq!(r["rejected_poses"], 0);
-    let last = out.lines().last().unwrap();
-    let contact: u64 = last
-        .split(", ")
-        .nth(1)
-        .unwrap()
-        .split_whitespace()
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
-    let force: f64 = last.rsplit(' ').nth(1).unwrap().parse().unwrap();
+    let (contact, force) = felt(&out);
     assert!(contact > 100 && force > 0.0, "{out}");
 }

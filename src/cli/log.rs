@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use grm::ipc::{self, IpcOptions};
+use grm::ipc;
 use grm::rt::stats::{Histogram, TickRecord};
 use serde::Serialize;
 
@@ -23,15 +23,9 @@ pub struct Args {
     /// Write a summary here at the end (JSON).
     #[arg(long)]
     summary: Option<PathBuf>,
-    /// The scene, for the services' prefix (default: the embedded demo).
-    #[arg(long)]
-    scene: Option<String>,
-    /// The services' prefix (default: the scene's name).
-    #[arg(long)]
-    ipc_prefix: Option<String>,
-    /// iceoryx2's file prefix (as given to `grm run`).
-    #[arg(long)]
-    ipc_file_prefix: Option<String>,
+    /// The loop's services.
+    #[command(flatten)]
+    client: super::ClientArgs,
     /// Stop after this long.
     #[arg(long)]
     seconds: Option<f64>,
@@ -70,18 +64,7 @@ extern "C" fn on_signal(_: libc::c_int) {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    // As `grm run` names its services: the prefix given, else the
-    // scene's name, else the embedded demo's.
-    let prefix = match (&args.ipc_prefix, &args.scene) {
-        (Some(p), _) => p.clone(),
-        (None, Some(spec)) => super::inspect::load(Some(spec))?.name,
-        (None, None) => grm::config::demo().0.name,
-    };
-    let opts = IpcOptions {
-        prefix,
-        file_prefix: args.ipc_file_prefix.clone(),
-        snapshot_every: 0,
-    };
+    let (_, opts) = args.client.resolve()?;
     let node = ipc::node(&opts, "grm-log")?;
     let service = ipc::services::stats(&node, &opts.prefix)?;
     let stats = service

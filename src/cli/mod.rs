@@ -46,6 +46,42 @@ enum Command {
     Log(log::Args),
 }
 
+/// Where a client process (`grm track`, `grm log`) finds a loop's
+/// services.
+#[derive(clap::Args)]
+pub struct ClientArgs {
+    /// The scene the loop runs, for the services' prefix (default: the
+    /// embedded demo).
+    #[arg(long)]
+    scene: Option<String>,
+    /// The services' prefix (default: the scene's name, as `grm run
+    /// --ipc` names them).
+    #[arg(long)]
+    ipc_prefix: Option<String>,
+    /// iceoryx2's file prefix (as given to `grm run`).
+    #[arg(long)]
+    ipc_file_prefix: Option<String>,
+}
+
+impl ClientArgs {
+    /// The scene (`--scene`, or the demo's), and the services' options.
+    pub fn resolve(&self) -> anyhow::Result<(grm::config::Scene, grm::ipc::IpcOptions)> {
+        let scene = match &self.scene {
+            Some(spec) => inspect::load(Some(spec))?,
+            None => grm::config::demo().0,
+        };
+        let opts = grm::ipc::IpcOptions {
+            prefix: self
+                .ipc_prefix
+                .clone()
+                .unwrap_or_else(|| scene.name.clone()),
+            file_prefix: self.ipc_file_prefix.clone(),
+            snapshot_every: 0,
+        };
+        Ok((scene, opts))
+    }
+}
+
 /// Exit status when an invariant fails.
 pub const EXIT_INVARIANT: u8 = 1;
 /// Exit status for a bad scene or bad arguments.

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use grm::config::trajectory;
 use grm::cut::ToolMode;
-use grm::ipc::{self, IpcOptions, msg};
+use grm::ipc::{self, msg};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -17,16 +17,9 @@ pub struct Args {
     /// scalpel). Positions in voxels use `--scene`'s voxel size.
     #[arg(long)]
     trajectory: Option<PathBuf>,
-    /// The scene, for the services' prefix and the voxel size (default:
-    /// the embedded demo).
-    #[arg(long)]
-    scene: Option<String>,
-    /// The services' prefix (default: the scene's name).
-    #[arg(long)]
-    ipc_prefix: Option<String>,
-    /// iceoryx2's file prefix (as given to `grm run`).
-    #[arg(long)]
-    ipc_file_prefix: Option<String>,
+    /// The loop's services (and `--scene`, for the voxel size).
+    #[command(flatten)]
+    client: super::ClientArgs,
     /// Poses per second.
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
@@ -57,23 +50,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         args.time_scale.is_finite() && args.time_scale > 0.0,
         "--time-scale must be positive"
     );
-    let (scene, traj) =
-        super::run::scene_and_trajectory(args.scene.as_deref(), args.trajectory.as_deref())?;
-    let traj = match traj {
-        Some(t) => t,
+    let (scene, opts) = args.client.resolve()?;
+    let traj = match &args.trajectory {
+        Some(p) => trajectory::load(p, scene.grid.voxel_size())?,
         None => trajectory::parse(
             grm::config::DEMO_TRAJECTORY,
             std::path::Path::new(grm::config::DEMO_TRAJECTORY_NAME),
             scene.grid.voxel_size(),
         )?,
-    };
-    let opts = IpcOptions {
-        prefix: args
-            .ipc_prefix
-            .clone()
-            .unwrap_or_else(|| scene.name.clone()),
-        file_prefix: args.ipc_file_prefix.clone(),
-        snapshot_every: 0,
     };
     let node = ipc::node(&opts, "grm-track")?;
     let s_pose = ipc::services::pose(&node, &opts.prefix)?;

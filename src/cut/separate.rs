@@ -286,18 +286,23 @@ impl Cutter {
     fn mean_displacement(&mut self, state: &State, e: u32) -> [f64; 3] {
         let ei = e as usize;
         if self.mean_round[ei] != self.sweep_round {
-            let vs = self.verts(e);
-            let n = vs.len() as f64;
-            let mut mean_u = [0f64; 3];
-            for &v in vs {
-                for k in 0..3 {
-                    mean_u[k] += state.u[k][v as usize] as f64 / n;
-                }
-            }
-            self.mean_u[ei] = mean_u;
+            self.mean_u[ei] = self.mean_u_of(state, e);
             self.mean_round[ei] = self.sweep_round;
         }
         self.mean_u[ei]
+    }
+
+    /// The mean displacement of element `e`'s vertices.
+    fn mean_u_of(&self, state: &State, e: u32) -> [f64; 3] {
+        let vs = self.verts(e);
+        let n = vs.len() as f64;
+        let mut mean_u = [0f64; 3];
+        for &v in vs {
+            for k in 0..3 {
+                mean_u[k] += state.u[k][v as usize] as f64 / n;
+            }
+        }
+        mean_u
     }
 
     /// Deformed centre of voxel `p`: the mean of its element's vertices
@@ -309,14 +314,7 @@ impl Cutter {
         let Some(e) = self.element_at(p) else {
             return rest;
         };
-        let vs = self.verts(e);
-        let n = vs.len() as f64;
-        let mut mean_u = [0f64; 3];
-        for &v in vs {
-            for k in 0..3 {
-                mean_u[k] += state.u[k][v as usize] as f64 / n;
-            }
-        }
+        let mean_u = self.mean_u_of(state, e);
         [0, 1, 2].map(|k| rest[k] + mean_u[k])
     }
 
