@@ -130,7 +130,11 @@ fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
 #[test]
 fn loop_ticks_allocate_nothing_on_either_clock() {
     use grm::rt::{ClockKind, Command, Sim, SimOptions, record};
-    let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    let mut scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    // On the real clock a loaded machine can leave no room in the budget
+    // for refining; one operation per overloaded tick keeps the ticks
+    // reconstructing whatever the timing (what is counted is allocation).
+    scene.realtime.min_operations = 1;
     let traj = config::trajectory::load(
         Path::new("configs/trajectories/cut-cube-32.ron"),
         scene.grid.voxel_size(),

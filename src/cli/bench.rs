@@ -182,17 +182,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 /// Pins this thread to the highest-numbered CPU, so the bench runs on one
 /// core; the CPU, or `None` if the system refused.
 fn pin_to_last_cpu() -> Option<usize> {
-    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let cpu = n - 1;
-    // SAFETY: `set` is a plain bit set that CPU_ZERO/CPU_SET initialise;
-    // sched_setaffinity reads it for this thread (pid 0) and nothing else.
-    let ok = unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_ZERO(&mut set);
-        libc::CPU_SET(cpu, &mut set);
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
-    };
-    ok.then_some(cpu)
+    let cpu = grm::rt::cpu_count() - 1;
+    grm::rt::pin_to_cpus(cpu..cpu + 1).ok().map(|_| cpu)
 }
 
 /// The scene's tool, upright, centred over the grid, its lowest point

@@ -270,7 +270,7 @@ pub struct RealtimeFile {
     pub spin_us: f64,
     /// The virtual clock's cost table, ns per unit (defaults in
     /// `docs/config.md`).
-    pub costs: CostsFile,
+    pub costs: crate::rt::Costs,
 }
 
 impl Default for RealtimeFile {
@@ -288,43 +288,7 @@ impl Default for RealtimeFile {
             min_faces: p.min_faces as i64,
             min_operations: p.min_operations as i64,
             spin_us: p.spin_ns as f64 / 1e3,
-            costs: CostsFile::default(),
-        }
-    }
-}
-
-/// The virtual clock's cost of each unit of work, ns.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default, rename = "Costs")]
-pub struct CostsFile {
-    pub tick_ns: f64,
-    pub elastic_ns: f64,
-    pub summation_ns: f64,
-    pub update_ns: f64,
-    pub collision_ns: f64,
-    pub screen_ns: f64,
-    pub blade_ns: f64,
-    pub release_ns: f64,
-    pub reconstruction_ns: f64,
-    pub retime_ns: f64,
-    pub publish_ns: f64,
-}
-
-impl Default for CostsFile {
-    fn default() -> Self {
-        let c = crate::rt::Costs::default();
-        Self {
-            tick_ns: c.tick_ns,
-            elastic_ns: c.elastic_ns,
-            summation_ns: c.summation_ns,
-            update_ns: c.update_ns,
-            collision_ns: c.collision_ns,
-            screen_ns: c.screen_ns,
-            blade_ns: c.blade_ns,
-            release_ns: c.release_ns,
-            reconstruction_ns: c.reconstruction_ns,
-            retime_ns: c.retime_ns,
-            publish_ns: c.publish_ns,
+            costs: crate::rt::Costs::default(),
         }
     }
 }

@@ -216,22 +216,10 @@ fn rt_params(
         (0.0, false, 1e5),
         "the spin (µs)",
     )?;
-    let c = &r.costs;
-    let cp = p.k("costs");
-    let cost = |key: &str, v: f64| ctx.range(&cp.k(key), v, (0.0, false, 1e9), "a cost (ns)");
-    let costs = crate::rt::Costs {
-        tick_ns: cost("tick_ns", c.tick_ns)?,
-        elastic_ns: cost("elastic_ns", c.elastic_ns)?,
-        summation_ns: cost("summation_ns", c.summation_ns)?,
-        update_ns: cost("update_ns", c.update_ns)?,
-        collision_ns: cost("collision_ns", c.collision_ns)?,
-        screen_ns: cost("screen_ns", c.screen_ns)?,
-        blade_ns: cost("blade_ns", c.blade_ns)?,
-        release_ns: cost("release_ns", c.release_ns)?,
-        reconstruction_ns: cost("reconstruction_ns", c.reconstruction_ns)?,
-        retime_ns: cost("retime_ns", c.retime_ns)?,
-        publish_ns: cost("publish_ns", c.publish_ns)?,
-    };
+    let costs = r.costs;
+    for (key, v) in costs.entries() {
+        ctx.range(&p.k("costs").k(key), v, (0.0, false, 1e9), "a cost (ns)")?;
+    }
     Ok(crate::rt::RtParams {
         rate_hz,
         time_scale,

@@ -293,17 +293,10 @@ fn publish_thread(
 ) -> anyhow::Result<IpcCounts> {
     // Started from the loop's thread, this one inherited its pinning and
     // SCHED_FIFO: give both up, so that it never holds the loop's CPU.
-    // SAFETY: plain calls on this thread with valid arguments.
-    unsafe {
-        let param = libc::sched_param { sched_priority: 0 };
-        libc::sched_setscheduler(0, libc::SCHED_OTHER, &param);
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
-        for cpu in 0..n {
-            libc::CPU_SET(cpu, &mut set);
-        }
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
-    }
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: a valid sched_param; pid 0 is this thread.
+    unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
+    let _ = crate::rt::pin_to_cpus(0..crate::rt::cpu_count());
     let made = (|| -> anyhow::Result<_> {
         let node = node(opts, "grm-run-out")?;
         let p = opts.prefix.as_str();

@@ -5,7 +5,8 @@
 /// were measured on the reference machine (a 2-vCPU Xeon VM) by
 /// `grm run … --clock real`, whose report gives `costs_measured` in the
 /// same units; `docs/realtime.md` has the command.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Costs")]
 pub struct Costs {
     /// Fixed cost of a tick (inputs, planning, bookkeeping).
     pub tick_ns: f64,
@@ -46,6 +47,25 @@ impl Default for Costs {
             retime_ns: 3.0,
             publish_ns: 300.0,
         }
+    }
+}
+
+impl Costs {
+    /// Every entry with its key in the scene file (for checking).
+    pub fn entries(&self) -> [(&'static str, f64); 11] {
+        [
+            ("tick_ns", self.tick_ns),
+            ("elastic_ns", self.elastic_ns),
+            ("summation_ns", self.summation_ns),
+            ("update_ns", self.update_ns),
+            ("collision_ns", self.collision_ns),
+            ("screen_ns", self.screen_ns),
+            ("blade_ns", self.blade_ns),
+            ("release_ns", self.release_ns),
+            ("reconstruction_ns", self.reconstruction_ns),
+            ("retime_ns", self.retime_ns),
+            ("publish_ns", self.publish_ns),
+        ]
     }
 }
 

@@ -136,8 +136,7 @@ impl Sim {
                 ns as f64 / 1e3 / t.ticks as f64
             }
         };
-        let per = |ns: u64, n: u64| if n == 0 { 0.0 } else { ns as f64 / n as f64 };
-        let per_n = per;
+        let per = |x: u64, n: u64| if n == 0 { 0.0 } else { x as f64 / n as f64 };
         let h = &self.hist;
         let ct = self.cutter.totals();
         Report {
@@ -204,9 +203,9 @@ impl Sim {
                 collision_ns: per(t.ns.collision, t.work.collision),
                 separation_ns_per_tick: per(t.separation_ns, t.ticks),
                 screen_ns: per(t.separation_ns, t.screened),
-                released_per_tick: per_n(t.released, t.ticks),
-                screened_per_tick: per_n(t.screened, t.ticks),
-                swept_per_tick: per_n(t.swept, t.ticks),
+                released_per_tick: per(t.released, t.ticks),
+                screened_per_tick: per(t.screened, t.ticks),
+                swept_per_tick: per(t.swept, t.ticks),
                 reconstruction_ns: per(t.ns.reconstruction.saturating_sub(t.separation_ns), ct.ops),
                 publish_ns: per(t.publish_ns, t.ticks),
                 input_ns: per(t.input_ns, t.ticks),

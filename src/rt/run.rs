@@ -37,6 +37,29 @@ pub struct RunOptions {
     pub ipc: Option<crate::ipc::IpcOptions>,
 }
 
+/// Lets the calling thread run on the CPUs `cpus` only.
+pub fn pin_to_cpus(cpus: std::ops::Range<usize>) -> std::io::Result<()> {
+    // SAFETY: a zeroed cpu_set_t is valid; CPU_SET stays in its bounds
+    // for cpu < CPU_SETSIZE; the call only reads the set, for this thread.
+    let ok = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for cpu in cpus {
+            libc::CPU_SET(cpu, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// The number of CPUs, and so the last one's index plus one.
+pub fn cpu_count() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 /// Pins the calling thread to `cpu`, asks for SCHED_FIFO at
 /// [`FIFO_PRIORITY`] and `mlockall(MCL_CURRENT | MCL_FUTURE)` (which
 /// also faults in every page reserved so far), and says in one line what
@@ -49,18 +72,12 @@ pub fn apply_scheduling(cpu: Option<usize>) -> Scheduling {
     };
     let mut parts = Vec::new();
     if let Some(cpu) = cpu {
-        // SAFETY: a zeroed cpu_set_t is valid; CPU_SET stays in its bounds
-        // for cpu < CPU_SETSIZE; the call only reads the set.
-        let ok = unsafe {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            libc::CPU_SET(cpu, &mut set);
-            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
-        };
-        if ok {
-            s.pinned_cpu = Some(cpu);
-            parts.push(format!("pinned to CPU {cpu}"));
-        } else {
-            parts.push(format!("pinning to CPU {cpu} refused ({})", err()));
+        match pin_to_cpus(cpu..cpu + 1) {
+            Ok(()) => {
+                s.pinned_cpu = Some(cpu);
+                parts.push(format!("pinned to CPU {cpu}"));
+            }
+            Err(e) => parts.push(format!("pinning to CPU {cpu} refused ({e})")),
         }
     }
     let param = libc::sched_param {
@@ -100,7 +117,7 @@ pub fn apply_scheduling(cpu: Option<usize>) -> Scheduling {
 /// The last CPU, where the loop's thread goes (the others keep the
 /// feeder, the recorder and the rest of the system).
 fn last_cpu() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get()) - 1
+    cpu_count() - 1
 }
 
 /// Runs `sim` on a thread of its own until the ticks or seconds are done,
