@@ -15,6 +15,7 @@ fn options(test: &str) -> IpcOptions {
         prefix: format!("grm-test/{test}"),
         file_prefix: Some(format!("grmt_{test}_")),
         snapshot_every: 5,
+        topology_chunk: ipc::TOPOLOGY_CHUNK,
     }
 }
 
@@ -102,4 +103,133 @@ fn poses_in_feedback_stats_and_snapshots_out_control_stops() {
     assert!(c.poses > 0 && c.commands == 1, "{c:?}");
     assert_eq!(c.unknown_commands, 0);
     assert!(report.poses > 0);
+}
+
+/// Topology words of a sample: faces' kinds counted, and every vertex a
+/// record names below the header's count.
+fn released_faces(h: &msg::TopologyHeader, words: &[u32]) -> usize {
+    use grm::cut::surface::{ELEMENT_WORDS, FACE_RELEASED, FACE_WORDS};
+    let ew = h.element_words as usize;
+    assert_eq!(words.len(), ew + FACE_WORDS * h.faces as usize);
+    let (mut at, mut elements) = (0, 0);
+    while at < ew {
+        let n = words[at + 4] as usize;
+        assert!(
+            words[at + ELEMENT_WORDS..at + ELEMENT_WORDS + n]
+                .iter()
+                .all(|&v| v < h.vertices)
+        );
+        at += ELEMENT_WORDS + n;
+        elements += 1;
+    }
+    assert_eq!((at, elements), (ew, h.elements as usize));
+    let faces = words[ew..].chunks_exact(FACE_WORDS);
+    assert!(
+        faces
+            .clone()
+            .all(|f| f[..4].iter().all(|&v| v < h.vertices))
+    );
+    faces
+        .filter(|f| (f[5] >> 8 & 0xFF) == FACE_RELEASED)
+        .count()
+}
+
+#[test]
+fn the_topology_follows_a_cut_and_a_late_subscriber_gets_the_latest() {
+    let mut scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    // A scalpel: a thin capsule whose axis lies along y.
+    scene.tool = grm::model::ToolShape::Capsule {
+        radius: 0.1e-3,
+        half_length: 30e-3,
+    };
+    let opts = options("topology");
+    let (mut sim, _controls) = Sim::new(
+        &scene,
+        SimOptions {
+            clock: ClockKind::Virtual,
+            ..SimOptions::default()
+        },
+    )
+    .unwrap();
+    let mut ports = ipc::Ports::new(&opts, &sim.model, &sim.cutter).unwrap();
+    let node = ipc::node(&opts, "topology-client").unwrap();
+    let s_pose = ipc::services::pose(&node, &opts.prefix).unwrap();
+    let s_topo = ipc::services::topology(&node, &opts.prefix).unwrap();
+    let pose = s_pose.publisher_builder().create().unwrap();
+    let early = s_topo.subscriber_builder().create().unwrap();
+    let r = std::f32::consts::FRAC_1_SQRT_2;
+    let send = |z: f32, mode: u8| {
+        pose.send_copy(msg::Pose {
+            position: [0.0165, 0.016, z],
+            orientation: [r, r, 0.0, 0.0],
+            mode,
+            ..msg::Pose::default()
+        })
+        .unwrap();
+    };
+    // The whole cube, before any cut: version 1, six faces of 32².
+    send(0.034, msg::MODE_PUSH);
+    let mut n = 0;
+    let first = loop {
+        sim.tick_with(&mut ports).unwrap();
+        n += 1;
+        if let Some(s) = early.receive().unwrap() {
+            break (
+                *s.user_header(),
+                released_faces(s.user_header(), s.payload()),
+            );
+        }
+        assert!(n < 1000, "no topology");
+    };
+    let (h, released) = first;
+    assert_eq!(
+        (h.version, h.faces, h.hidden_faces, released),
+        (1, 6 * 32 * 32, 0, 0)
+    );
+    assert_eq!(h.elements as usize, sim.cutter.element_count());
+    assert_eq!(h.dims, [32, 32, 32]);
+    assert_eq!(h.per_level.iter().sum::<u32>(), h.elements);
+    // Unchanged tissue: no new topology.
+    for _ in 0..200 {
+        sim.tick_with(&mut ports).unwrap();
+    }
+    assert!(early.receive().unwrap().is_none(), "a topology for nothing");
+    // The scalpel down 10 mm into the top (0.05 mm a tick), held; then
+    // ticks until reconstruction and the last pass are done.
+    for i in 0..400 {
+        let z = 0.034 - 0.012 * (i.min(240) as f32 / 240.0);
+        send(z, msg::MODE_BLADE);
+        sim.tick_with(&mut ports).unwrap();
+    }
+    send(0.022, msg::MODE_OFF);
+    for _ in 0..3000 {
+        sim.tick_with(&mut ports).unwrap();
+    }
+    assert_eq!(sim.cutter.queue_len(), 0);
+    let seps = sim.cutter.totals().separations as usize;
+    assert!(seps > 0, "the blade cut");
+    let mut versions = 1;
+    while early.receive().unwrap().is_some() {
+        versions += 1;
+    }
+    assert!(versions > 1, "the cut made new topologies");
+    // A subscriber that joins now gets the latest at once.
+    // (The publisher thread delivers it when it next updates its
+    // connections: wait for that, however long the machine takes.)
+    let late = s_topo.subscriber_builder().create().unwrap();
+    let s = loop {
+        if let Some(s) = late.receive().unwrap() {
+            break s;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let h = *s.user_header();
+    let released = released_faces(&h, s.payload());
+    assert!(h.version >= versions, "{} < {versions}", h.version);
+    assert_eq!((h.hidden_faces, released), (0, 2 * seps), "{h:?}");
+    assert_eq!(h.faces as usize, 6 * 32 * 32 + released);
+    assert_eq!(h.elements as usize, sim.cutter.element_count());
+    drop(s);
+    let c = ports.finish(None).unwrap();
+    assert_eq!(c.topologies, h.version, "{c:?}");
 }

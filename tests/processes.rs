@@ -4,78 +4,17 @@
 //! counted.
 
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::Duration;
 
+#[path = "common/procs.rs"]
+mod procs;
+use procs::{AWAY, PRESS, felt, finish, json, spawn, wait_for};
+
 fn grm(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_grm"));
-    c.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
-    c
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    procs::command(Path::new(env!("CARGO_BIN_EXE_grm")), root, args)
 }
-
-/// Starts `cmd` with its stderr going to `err`.
-fn spawn(mut cmd: Command, err: &str) -> Child {
-    cmd.stderr(std::fs::File::create(err).unwrap());
-    cmd.spawn().unwrap()
-}
-
-/// Waits until `err` (a process's stderr) says `needle`: the process is
-/// ready (its ports made), whatever the machine's speed.
-fn wait_for(err: &str, needle: &str) {
-    let t0 = std::time::Instant::now();
-    while !std::fs::read_to_string(err)
-        .unwrap_or_default()
-        .contains(needle)
-    {
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "{err} never said `{needle}`"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn finish(child: Child, what: &str) -> (String, String) {
-    let out = child.wait_with_output().unwrap();
-    let (o, e) = (
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    );
-    assert!(out.status.success(), "{what} failed:\n{o}\n{e}");
-    (o, e)
-}
-
-/// Ticks in contact and the largest force, from a tracker's last line
-/// (`… N feedback samples, C in contact, largest |F| F N`; `grm track` and
-/// `track.py` print the same).
-fn felt(out: &str) -> (u64, f64) {
-    let last = out.lines().last().unwrap_or_default();
-    let field = |i: usize| last.split(", ").nth(i).unwrap_or_default();
-    let contact = field(1)
-        .split_whitespace()
-        .next()
-        .unwrap_or("0")
-        .parse()
-        .unwrap();
-    let force = last.rsplit(' ').nth(1).unwrap_or("0").parse().unwrap();
-    (contact, force)
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
-
-/// The scene's ball (4 voxels) pressing 10 voxels into the top of
-/// cube-32, held.
-const PRESS: &str = "Trajectory(keyframes: [
-    (t: 0.0, position: (16, 16, 38)),
-    (t: 0.8, position: (16, 16, 26)),
-    (t: 60.0, position: (16, 16, 26)),
-])";
-
-/// Far above cube:16 (which, generated, has no anchors and falls away):
-/// never touches it.
-const AWAY: &str = "Trajectory(keyframes: [(t: 0.0, position: (8, 8, 60))])";
 
 #[test]
 fn a_tracker_moves_the_tool_and_a_logger_gets_every_tick() {
@@ -244,51 +183,20 @@ fn killed_clients_change_nothing_for_the_loop_and_new_ones_attach() {
         "the new logger attached: {b:#}"
     );
     // No dead node is left behind once the new clients have started.
-    let opts = grm::ipc::IpcOptions {
-        prefix: "kill".into(),
-        file_prefix: Some(fp.clone()),
-        snapshot_every: 0,
-    };
-    let config = grm::ipc::config(&opts).unwrap();
-    let mut dead = 0;
-    iceoryx2::prelude::Node::<iceoryx2::prelude::ipc::Service>::list(&config, |n| {
-        if matches!(n, iceoryx2::prelude::NodeState::Dead(_)) {
-            dead += 1;
-        }
-        iceoryx2::prelude::CallbackProgression::Continue
-    })
-    .unwrap();
-    assert_eq!(dead, 0, "dead nodes left");
+    assert_eq!(procs::dead_nodes(&fp), 0, "dead nodes left");
 }
 
 /// The venv with the Python tracker's pinned requirements, made on first
 /// use under `target/` (the README's test command sets it up this way).
 fn python_tracker_env() -> std::path::PathBuf {
     let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("py-tracker");
-    let py = venv.join("bin/python");
-    let ready = py.exists()
-        && Command::new(&py)
-            .args(["-c", "import iceoryx2"])
-            .status()
-            .is_ok_and(|s| s.success());
-    if !ready {
-        let ok = Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .expect("python3 to make a venv");
-        assert!(ok.success(), "python3 -m venv failed");
-        let out = Command::new(venv.join("bin/pip"))
-            .args(["install", "--quiet", "-r", "tools/tracker/requirements.txt"])
-            .output()
-            .expect("pip");
-        assert!(
-            out.status.success(),
-            "pip install: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    py
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    procs::python_env(
+        &venv,
+        root,
+        &["tools/tracker/requirements.txt"],
+        "import iceoryx2",
+    )
 }
 
 #[test]

@@ -204,6 +204,7 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
         prefix: "grm-test/alloc".into(),
         file_prefix: Some("grmt_alloc_".to_string()),
         snapshot_every: 2,
+        topology_chunk: 512,
     };
     let (mut sim, _controls) = Sim::new(
         &scene,
@@ -213,7 +214,7 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
         },
     )
     .unwrap();
-    let mut ports = ipc::Ports::new(&opts, sim.model.vertex_capacity()).unwrap();
+    let mut ports = ipc::Ports::new(&opts, &sim.model, &sim.cutter).unwrap();
     // A tracker and a viewer attached before the ticks start.
     let node = ipc::node(&opts, "alloc-client").unwrap();
     let s_pose = ipc::services::pose(&node, &opts.prefix).unwrap();
@@ -252,6 +253,9 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
         c.snapshots > 0 && c.poses >= 300 && c.published > 600,
         "{c:?}"
     );
+    // A topology pass (a chunk of 512 voxels and 64 elements a tick) ran
+    // and was handed over within the counted ticks.
+    assert!(c.topologies >= 1, "{c:?}");
     assert_eq!(
         n, 0,
         "{n} allocations in 300 ticks publishing to shared memory"

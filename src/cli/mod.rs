@@ -77,6 +77,7 @@ impl ClientArgs {
                 .unwrap_or_else(|| scene.name.clone()),
             file_prefix: self.ipc_file_prefix.clone(),
             snapshot_every: 0,
+            topology_chunk: 0,
         };
         Ok((scene, opts))
     }

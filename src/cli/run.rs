@@ -71,6 +71,11 @@ pub struct Args {
     /// A snapshot of the vertex positions every N ticks (0: none).
     #[arg(long, default_value_t = 10)]
     snapshot_every: u32,
+    /// Voxels a topology pass gathers per tick, and an eighth as many
+    /// elements; a pass runs when the tissue's topology changed (0: no
+    /// topology service).
+    #[arg(long, default_value_t = grm::ipc::TOPOLOGY_CHUNK)]
+    topology_chunk: u32,
     /// Turn gravity off (the full voxel model, as soft as one step allows
     /// in bounded mode, otherwise collapses under its own weight).
     #[arg(long)]
@@ -262,6 +267,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     .unwrap_or_else(|| scene.name.clone()),
                 file_prefix: args.ipc_file_prefix.clone(),
                 snapshot_every: args.snapshot_every,
+                topology_chunk: args.topology_chunk,
             }),
         },
         Some(&INTERRUPTED),

@@ -33,6 +33,7 @@
 mod check;
 mod refine;
 mod separate;
+pub mod surface;
 mod topo;
 
 use crate::config::{Anchor, Material};

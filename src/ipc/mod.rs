@@ -25,10 +25,12 @@ pub mod msg;
 
 use anyhow::Context;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
 use crate::cut::ToolMode;
+use crate::cut::surface::{self, TopologyScan};
 use crate::rt::stats::TickRecord;
 use crate::rt::{Command, Controls, Outlet, TickOut};
 
@@ -40,6 +42,17 @@ pub const STATS_BUFFER: usize = 4096;
 pub const FEEDBACK_BUFFER: usize = 256;
 pub const SNAPSHOT_BUFFER: usize = 2;
 pub const INPUT_BUFFER: usize = 64;
+/// One topology per subscriber (the latest matters), and the latest kept
+/// for a subscriber that joins late; at most four subscribers, since each
+/// sample may be megabytes.
+pub const TOPOLOGY_BUFFER: usize = 1;
+pub const TOPOLOGY_SUBSCRIBERS: usize = 4;
+/// Topology buffers reserved at start-up: one being filled by the loop,
+/// one with the publisher thread.
+pub const TOPOLOGY_BUFFERS: usize = 2;
+/// Voxels a topology pass gathers per tick by default (and an eighth as
+/// many elements).
+pub const TOPOLOGY_CHUNK: u32 = 4096;
 
 /// Where the services are and how often snapshots go.
 #[derive(Debug, Clone)]
@@ -52,6 +65,9 @@ pub struct IpcOptions {
     pub file_prefix: Option<String>,
     /// A snapshot every this many ticks (0: none).
     pub snapshot_every: u32,
+    /// Voxels a topology pass gathers per tick, and an eighth as many
+    /// elements (0: no topology).
+    pub topology_chunk: u32,
 }
 
 /// What the ports did, for the report.
@@ -67,6 +83,10 @@ pub struct IpcCounts {
     /// could not take.
     pub dropped: u64,
     pub snapshots: u64,
+    /// Topologies published.
+    pub topologies: u64,
+    /// Elements and voxels the topology passes gathered.
+    pub topology_work: u64,
 }
 
 type Factory<P, H = ()> = PubSubFactory<ipc::Service, P, H>;
@@ -78,6 +98,8 @@ pub const SNAPSHOT_BUFFERS: usize = 3;
 pub const OUT_CAPACITY: usize = 4096;
 /// How long the publisher thread sleeps when nothing waits for it.
 const OUT_POLL: std::time::Duration = std::time::Duration::from_micros(200);
+/// How often the publisher thread looks for new topology subscribers.
+const TOPOLOGY_CONNECT: std::time::Duration = std::time::Duration::from_millis(10);
 
 /// A sample on its way from the loop to the publisher thread.
 enum Out {
@@ -87,6 +109,22 @@ enum Out {
     /// displacement x, y, z, of the first `header.vertices` vertices (the
     /// loop copies planes, the publisher thread interleaves).
     Snapshot(msg::SnapshotHeader, Box<[f32]>),
+    /// A topology buffer: element words from the start, faces from
+    /// [`TopologyScan::face_offset`].
+    Topology(msg::TopologyHeader, Box<[u32]>),
+}
+
+/// The loop's side of the topology: a pass under way and its buffer.
+struct Topology {
+    scan: TopologyScan,
+    buf: Option<Box<[u32]>>,
+    free: crossbeam_channel::Receiver<Box<[u32]>>,
+    chunk: u32,
+    version: u64,
+    start_tick: u64,
+    dims: [u32; 3],
+    voxel_size: f32,
+    max_level: u32,
 }
 
 /// The loop's ports: its inputs, and the way out to the publisher thread.
@@ -102,6 +140,7 @@ pub struct Ports {
     last_mode: u8,
     /// A snapshot buffer whose hand-over failed, used first next time.
     spare: Option<Box<[f32]>>,
+    topology: Option<Topology>,
     pub counts: IpcCounts,
 }
 
@@ -190,13 +229,36 @@ pub mod services {
     ) -> anyhow::Result<Factory<msg::Control>> {
         pubsub!(node, prefix, "control", msg::Control, INPUT_BUFFER)
     }
+    /// Unlike the others, it keeps the latest sample for a subscriber that
+    /// joins late.
+    pub fn topology(
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> anyhow::Result<Factory<[u32], msg::TopologyHeader>> {
+        node.service_builder(&service_name(prefix, "topology")?)
+            .publish_subscribe::<[u32]>()
+            .user_header::<msg::TopologyHeader>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(TOPOLOGY_BUFFER)
+            .subscriber_max_borrowed_samples(1)
+            .max_subscribers(TOPOLOGY_SUBSCRIBERS)
+            .history_size(1)
+            .open_or_create()
+            .map_err(|e| anyhow::anyhow!("service {prefix}/topology: {e:?}"))
+    }
 }
 
 impl Ports {
     /// Opens the services: the input ports on the calling thread (the
-    /// loop's), the output ports on a publisher thread started here.
-    /// `max_vertices` sizes the snapshot buffers.
-    pub fn new(opts: &IpcOptions, max_vertices: usize) -> anyhow::Result<Ports> {
+    /// loop's), the output ports on a publisher thread started here. The
+    /// model's vertex capacity sizes the snapshot buffers, the cutter's
+    /// capacities the topology buffers.
+    pub fn new(
+        opts: &IpcOptions,
+        model: &crate::model::Model,
+        cutter: &crate::cut::Cutter,
+    ) -> anyhow::Result<Ports> {
+        let max_vertices = model.vertex_capacity();
         let node = node(opts, "grm-run")?;
         let p = opts.prefix.as_str();
         let s_pose = services::pose(&node, p)?;
@@ -214,13 +276,42 @@ impl Ports {
                 let _ = free_tx.send(vec![0f32; 6 * max_vertices.max(1)].into_boxed_slice());
             }
         }
+        let (topo_tx, topo_free) = crossbeam_channel::bounded(TOPOLOGY_BUFFERS);
+        let (topology, topo_words) = if opts.topology_chunk > 0 {
+            let scan = TopologyScan::new(cutter, TopologyScan::default_face_room(cutter));
+            for _ in 0..TOPOLOGY_BUFFERS {
+                let _ = topo_tx.send(vec![0u32; scan.buffer_len()].into_boxed_slice());
+            }
+            let t = Topology {
+                scan,
+                buf: None,
+                free: topo_free,
+                chunk: opts.topology_chunk,
+                version: 0,
+                start_tick: 0,
+                dims: cutter.dims(),
+                voxel_size: cutter.voxel_size() as f32,
+                max_level: cutter.max_level() as u32,
+            };
+            // Room in shared memory for the topology now, with a margin;
+            // the publisher thread grows it if the tissue outgrows it.
+            let words = cutter.topology_words() * 5 / 4;
+            let sizes = TopologySizes {
+                initial_words: words,
+                face_offset: t.scan.face_offset(),
+                free: topo_tx,
+            };
+            (Some(t), Some(sizes))
+        } else {
+            (None, None)
+        };
         // The publisher thread makes its own node and ports; it says when
         // they are ready, so that nothing the loop sends is lost to them.
         let (ready_tx, ready_rx) = crossbeam_channel::bounded(1);
         let o = opts.clone();
         let publisher = std::thread::Builder::new()
             .name("grm-ipc-out".into())
-            .spawn(move || publish_thread(&o, max_vertices, out_rx, free_tx, ready_tx))
+            .spawn(move || publish_thread(&o, max_vertices, topo_words, out_rx, free_tx, ready_tx))
             .context("cannot start the publisher thread")?;
         match ready_rx.recv() {
             Ok(Ok(())) => {}
@@ -238,23 +329,73 @@ impl Ports {
             snapshot_every: opts.snapshot_every,
             last_mode: msg::MODE_KEEP,
             spare: None,
+            topology,
             counts: IpcCounts::default(),
         })
     }
 
-    fn hand(&mut self, o: Out) {
+    /// Hands `o` to the publisher thread; what it could not take is given
+    /// back (and counted as dropped).
+    fn hand(&mut self, o: Out) -> Option<Out> {
         use crossbeam_channel::TrySendError::{Disconnected, Full};
         match self.out.try_send(o) {
-            Ok(()) => {}
+            Ok(()) => None,
             Err(Full(o) | Disconnected(o)) => {
                 self.counts.dropped += 1;
-                // A snapshot's buffer is kept for the next one (freeing it
-                // here would shrink the pool, and free on the loop's
-                // thread).
-                if let Out::Snapshot(_, buf) = o {
-                    self.spare = Some(buf);
-                }
+                Some(o)
             }
+        }
+    }
+
+    /// A chunk of the topology pass, if one is under way or the tissue
+    /// changed; the pass's records go to the publisher thread when it
+    /// ends.
+    fn topology_step(&mut self, out: &TickOut<'_>) {
+        let Some(t) = &mut self.topology else {
+            return;
+        };
+        if !t.scan.running() {
+            if t.buf.is_none() {
+                t.buf = t.free.try_recv().ok();
+            }
+            if t.buf.is_none() || !t.scan.start_if_changed(out.cutter) {
+                return;
+            }
+            t.start_tick = out.record.tick;
+        }
+        let Some(buf) = t.buf.as_mut() else {
+            return;
+        };
+        let c = t.chunk as usize;
+        let (work, done) = t.scan.step(out.cutter, buf, c.div_ceil(8), c);
+        self.counts.topology_work += work as u64;
+        let Some(p) = done else {
+            return;
+        };
+        let h = msg::TopologyHeader {
+            version: t.version + 1,
+            start_tick: t.start_tick,
+            tick: out.record.tick,
+            elements: p.elements,
+            element_words: p.element_words,
+            faces: p.faces,
+            hidden_faces: p.hidden_faces,
+            overflow: p.overflow,
+            vertices: out.model.vertex_count() as u32,
+            voxel_size: t.voxel_size,
+            max_level: t.max_level,
+            dims: t.dims,
+            per_level: p.per_level,
+            _pad: 0,
+        };
+        let buf = t.buf.take().expect("a pass has its buffer");
+        if let Some(Out::Topology(_, buf)) = self.hand(Out::Topology(h, buf)) {
+            // Not handed over: keep the buffer and gather again.
+            let t = self.topology.as_mut().expect("topology is on");
+            t.buf = Some(buf);
+            t.scan.again();
+        } else {
+            self.topology.as_mut().expect("topology is on").version += 1;
         }
     }
 
@@ -262,7 +403,7 @@ impl Ports {
     /// the publisher thread, and adds up what both sides did.
     pub fn finish(&mut self, last: Option<&TickRecord>) -> anyhow::Result<IpcCounts> {
         if let Some(r) = last {
-            self.hand(Out::Stats(*r));
+            let _ = self.hand(Out::Stats(*r));
         }
         // Closing the channel ends the publisher thread once it is empty.
         let (dead, _) = crossbeam_channel::bounded(1);
@@ -277,16 +418,25 @@ impl Ports {
         c.published += out.published;
         c.dropped += out.dropped;
         c.snapshots = out.snapshots;
+        c.topologies = out.topologies;
         self.counts = c;
         Ok(c)
     }
 }
 
+/// What the publisher thread needs to know of the topology buffers.
+struct TopologySizes {
+    initial_words: usize,
+    face_offset: usize,
+    free: crossbeam_channel::Sender<Box<[u32]>>,
+}
+
 /// The publisher thread: its own node and output ports; sends what the
-/// loop hands it, and gives snapshot buffers back.
+/// loop hands it, and gives snapshot and topology buffers back.
 fn publish_thread(
     opts: &IpcOptions,
     max_vertices: usize,
+    topology: Option<TopologySizes>,
     rx: crossbeam_channel::Receiver<Out>,
     free: crossbeam_channel::Sender<Box<[f32]>>,
     ready: crossbeam_channel::Sender<anyhow::Result<()>>,
@@ -314,15 +464,30 @@ fn publish_thread(
             .initial_max_slice_len(3 * max_vertices.max(1))
             .create()
             .map_err(|e| any(&e))?;
+        let topo = match &topology {
+            Some(t) => {
+                let s = services::topology(&node, p)?;
+                let port = s
+                    .publisher_builder()
+                    .initial_max_slice_len(t.initial_words.max(1))
+                    .allocation_strategy(AllocationStrategy::PowerOfTwo)
+                    .max_loaned_samples(1)
+                    .create()
+                    .map_err(|e| any(&e))?;
+                Some((s, port))
+            }
+            None => None,
+        };
         Ok((
             node,
             (s_stats, s_feedback, s_snapshot),
             stats,
             feedback,
             snapshot,
+            topo,
         ))
     })();
-    let (_node, _services, stats, feedback, snapshot) = match made {
+    let (_node, _services, stats, feedback, snapshot, topo) = match made {
         Ok(m) => {
             let _ = ready.send(Ok(()));
             m
@@ -334,7 +499,17 @@ fn publish_thread(
         }
     };
     let mut c = IpcCounts::default();
+    let mut connected = std::time::Instant::now();
     loop {
+        // A subscriber that joined since the last topology gets the latest
+        // (the history) once the publisher updates its connections, which
+        // sending does; between topologies it is done here, every 10 ms.
+        if let Some((_, port)) = &topo
+            && connected.elapsed() >= TOPOLOGY_CONNECT
+        {
+            let _ = port.update_connections();
+            connected = std::time::Instant::now();
+        }
         let o = match rx.try_recv() {
             Ok(o) => o,
             Err(crossbeam_channel::TryRecvError::Empty) => {
@@ -368,6 +543,27 @@ fn publish_thread(
                 let _ = free.try_send(buf);
                 if ok {
                     c.snapshots += 1;
+                }
+                ok
+            }
+            Out::Topology(h, buf) => {
+                let (Some((_, port)), Some(t)) = (&topo, &topology) else {
+                    continue;
+                };
+                let (ew, off) = (h.element_words as usize, t.face_offset);
+                let n = ew + surface::FACE_WORDS * h.faces as usize;
+                let ok = match port.loan_slice_uninit(n) {
+                    Ok(mut s) => {
+                        *s.user_header_mut() = h;
+                        let s =
+                            s.write_from_fn(|i| if i < ew { buf[i] } else { buf[off + i - ew] });
+                        s.send().is_ok()
+                    }
+                    Err(_) => false,
+                };
+                let _ = t.free.try_send(buf);
+                if ok {
+                    c.topologies += 1;
                 }
                 ok
             }
@@ -426,10 +622,10 @@ impl Outlet for Ports {
 
     fn publish(&mut self, out: &TickOut<'_>) {
         if let Some(prev) = out.previous {
-            self.hand(Out::Stats(*prev));
+            let _ = self.hand(Out::Stats(*prev));
         }
         let r = out.record;
-        self.hand(Out::Feedback(msg::Feedback {
+        let _ = self.hand(Out::Feedback(msg::Feedback {
             tick: r.tick,
             time_ns: r.start_ns,
             force: out.feedback.force,
@@ -455,8 +651,15 @@ impl Outlet for Ports {
                         time_ns: r.start_ns,
                         vertices: nv as u32,
                         elements: r.elements,
-                    };
-                    self.hand(Out::Snapshot(h, buf));
+                        ..Default::default()
+                    }
+                    .with_tool(out.tool.as_ref());
+                    // A buffer not handed over is kept for the next
+                    // snapshot (freeing it would shrink the pool, and free
+                    // on the loop's thread).
+                    if let Some(Out::Snapshot(_, buf)) = self.hand(Out::Snapshot(h, buf)) {
+                        self.spare = Some(buf);
+                    }
                 }
                 // Too short cannot happen (buffers hold the model's vertex
                 // capacity); kept, not freed here, if it did.
@@ -467,5 +670,6 @@ impl Outlet for Ports {
                 None => self.counts.dropped += 1,
             }
         }
+        self.topology_step(out);
     }
 }

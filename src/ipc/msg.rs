@@ -98,6 +98,89 @@ pub struct SnapshotHeader {
     pub vertices: u32,
     /// Elements of the model at the tick.
     pub elements: u32,
+    /// The tool's centre, m, and orientation `[w, x, y, z]` (its local z
+    /// is a capsule's axis).
+    pub tool_position: [f32; 3],
+    pub tool_orientation: [f32; 4],
+    /// The tool's radius and a capsule's half length (0 for a sphere), m.
+    pub tool_radius: f32,
+    pub tool_half_length: f32,
+    /// The tool's mode ([`MODE_PUSH`], [`MODE_BLADE`], [`MODE_GRASP`]), or
+    /// [`MODE_OFF`] when no tool took part in the tick.
+    pub tool_mode: u8,
+    pub _pad: [u8; 3],
+}
+
+impl SnapshotHeader {
+    /// The header's tool fields for `tool`.
+    pub fn with_tool(mut self, tool: Option<&(crate::model::Tool, crate::cut::ToolMode)>) -> Self {
+        use crate::cut::ToolMode;
+        use crate::model::ToolShape;
+        match tool {
+            Some((t, m)) => {
+                self.tool_position = t.position;
+                self.tool_orientation = t.orientation;
+                (self.tool_radius, self.tool_half_length) = match t.shape {
+                    ToolShape::Sphere { radius } => (radius, 0.0),
+                    ToolShape::Capsule {
+                        radius,
+                        half_length,
+                    } => (radius, half_length),
+                };
+                self.tool_mode = match m {
+                    ToolMode::Push => MODE_PUSH,
+                    ToolMode::Blade => MODE_BLADE,
+                    ToolMode::Grasp => MODE_GRASP,
+                };
+            }
+            None => {
+                self.tool_orientation = [1.0, 0.0, 0.0, 0.0];
+                self.tool_mode = MODE_OFF;
+            }
+        }
+        self
+    }
+}
+
+/// The user header of a topology (service `<prefix>/topology`), whose
+/// payload is `u32` words: `element_words` words of element records, then
+/// `faces` face records of 6 words ([`crate::cut::surface`] gives both
+/// formats). Published when a pass over a changed topology ends; the
+/// service keeps the latest for a subscriber that joins late.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("grm_TopologyHeader")]
+pub struct TopologyHeader {
+    /// 1 for the first topology of a run, then one more per topology.
+    pub version: u64,
+    /// The tick the pass began (what it gathered is from this tick on).
+    pub start_tick: u64,
+    /// The tick it ended and was published.
+    pub tick: u64,
+    /// Element records.
+    pub elements: u32,
+    /// Words of the element section (the face section follows it).
+    pub element_words: u32,
+    /// Face records.
+    pub faces: u32,
+    /// Released faces not drawn: their corners are not vertices until
+    /// reconstruction refines the element they are in.
+    pub hidden_faces: u32,
+    /// Records left out for want of room (0 unless the tissue was cut far
+    /// beyond its start).
+    pub overflow: u32,
+    /// Model vertices at the end of the pass (every vertex a record names
+    /// is below it).
+    pub vertices: u32,
+    /// Edge of a voxel, m.
+    pub voxel_size: f32,
+    /// The layout's deepest level.
+    pub max_level: u32,
+    /// Voxels along x, y, z.
+    pub dims: [u32; 3],
+    /// Elements per level, 0 to 7.
+    pub per_level: [u32; 8],
+    pub _pad: u32,
 }
 
 #[cfg(test)]
@@ -118,6 +201,7 @@ mod tests {
             assert_eq!(name(Pose::type_name()), "grm_Pose");
             assert_eq!(name(Control::type_name()), "grm_Control");
             assert_eq!(name(SnapshotHeader::type_name()), "grm_SnapshotHeader");
+            assert_eq!(name(TopologyHeader::type_name()), "grm_TopologyHeader");
         }
         assert_eq!(
             (size_of::<TickRecord>(), align_of::<TickRecord>()),
@@ -128,8 +212,15 @@ mod tests {
         assert_eq!((size_of::<Control>(), align_of::<Control>()), (16, 8));
         assert_eq!(
             (size_of::<SnapshotHeader>(), align_of::<SnapshotHeader>()),
-            (24, 8)
+            (64, 8)
         );
+        assert_eq!(core::mem::offset_of!(SnapshotHeader, tool_mode), 60);
+        assert_eq!(
+            (size_of::<TopologyHeader>(), align_of::<TopologyHeader>()),
+            (104, 8)
+        );
+        assert_eq!(core::mem::offset_of!(TopologyHeader, dims), 56);
+        assert_eq!(core::mem::offset_of!(TopologyHeader, per_level), 68);
         assert_eq!(core::mem::offset_of!(Pose, mode), 44);
         assert_eq!(core::mem::offset_of!(Feedback, contacts), 64);
         assert_eq!(core::mem::offset_of!(TickRecord, miss), 156);

@@ -71,6 +71,9 @@ pub struct TickOut<'a> {
     pub feedback: &'a crate::model::Feedback,
     pub model: &'a crate::model::Model,
     pub state: &'a crate::model::State,
+    pub cutter: &'a crate::cut::Cutter,
+    /// The tool as it took part in the tick, and its mode.
+    pub tool: Option<(crate::model::Tool, crate::cut::ToolMode)>,
 }
 
 /// Where a tick's inputs come from and its results go, besides the

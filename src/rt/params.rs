@@ -28,7 +28,10 @@ pub struct Costs {
     pub reconstruction_ns: f64,
     /// Per element lane, when the substep count (so the time step) changes.
     pub retime_ns: f64,
-    /// Per tick, publishing its record.
+    /// Per tick, publishing its record (with shared memory, the topology
+    /// pass's chunk is not charged: when a pass runs depends on when the
+    /// publisher thread gives a buffer back, and the virtual clock depends
+    /// on nothing but the loop's own work).
     pub publish_ns: f64,
 }
 

@@ -155,7 +155,7 @@ pub fn run(
             // The ports are made here: they may not cross threads.
             let mut ports = match ipc
                 .as_ref()
-                .map(|o| crate::ipc::Ports::new(o, sim.model.vertex_capacity()))
+                .map(|o| crate::ipc::Ports::new(o, &sim.model, &sim.cutter))
                 .transpose()
             {
                 Ok(p) => p,
@@ -176,7 +176,12 @@ pub fn run(
             }
             while sim.ticks() < limit_ticks && sim.next_start_ns() < limit_ns {
                 let r = match ports.as_mut() {
-                    Some(p) => sim.tick_with(p),
+                    Some(p) => {
+                        let r = sim.tick_with(p);
+                        let n = p.counts.unknown_commands;
+                        sim.progress.unknown_commands.store(n, Relaxed);
+                        r
+                    }
                     None => sim.tick(),
                 };
                 if r.is_none() {
@@ -215,7 +220,7 @@ pub fn run(
     let mut stop_sent = false;
     // Bad input from outside is said once per kind, here (the loop only
     // counts it).
-    let mut said = [false; 3];
+    let mut said = [false; 4];
     while !progress.done.load(Relaxed) {
         std::thread::sleep(Duration::from_millis(100));
         for (k, (n, what)) in [
@@ -230,6 +235,10 @@ pub fn run(
             (
                 &progress.parked,
                 "no acceptable pose for pose_timeout_ms: the tool is parked until one arrives",
+            ),
+            (
+                &progress.unknown_commands,
+                "a control message whose command is none of the loop's (1 to 8)",
             ),
         ]
         .into_iter()

@@ -118,6 +118,9 @@ pub struct Progress {
     pub bad_poses: AtomicU64,
     pub jumps: AtomicU64,
     pub parked: AtomicU64,
+    /// Control messages from shared memory whose command is not one of
+    /// the loop's.
+    pub unknown_commands: AtomicU64,
     pub elements: AtomicU32,
     pub queue: AtomicU32,
     pub done: AtomicBool,
@@ -698,6 +701,8 @@ impl Sim {
             feedback: &feedback,
             model: &self.model,
             state: &self.state,
+            cutter: &self.cutter,
+            tool,
         });
         self.ring.push(rec);
         self.clock.charge(self.params.costs.publish_ns as u64);

@@ -1,0 +1,564 @@
+//! The tissue's topology for viewers: every live element (level, material,
+//! octant mask, block, vertices) and every surface face (a voxel face with
+//! no tissue behind it, or a released one), gathered into a flat `u32`
+//! buffer a chunk per tick, so that the real-time loop can afford it.
+//!
+//! A [`TopologyScan`] walks the elements, then the voxels, a few thousand
+//! per call, into a buffer reserved when it is made; when a pass ends the
+//! buffer is complete and the caller publishes it. A pass starts only when
+//! the topology changed (a face released, a vertex split, a reconstruction
+//! operation) since the last one began, so still tissue costs nothing.
+//! The tissue may change during a pass: what a pass gathered is at most
+//! one pass old, and each record is consistent in itself.
+//!
+//! Record formats (`docs/ipc.md`, "topology"):
+//!
+//! - element: `[id, level | material << 8 | mask << 16, bx | by << 16,
+//!   bz, n, v_0 … v_{n−1}]`: 5 + n words, the block in units of the
+//!   element's size (`2^level` voxels), its `n` model vertices;
+//! - face: `[v0, v1, v2, v3, element, level | kind << 8 | axis << 16 |
+//!   side << 24]`: 6 words, corners counter-clockwise seen from outside,
+//!   `kind` 0 for the tissue's outer surface and 1 for a released (cut or
+//!   torn) face, `side` 1 when the face looks towards `+axis`.
+//!
+//! A face is drawn with the vertices its element has at its four corners.
+//! A released face inside a coarse element has corners that are not (yet)
+//! vertices: it has no shape of its own until reconstruction refines the
+//! element, and is counted as hidden instead.
+
+use super::Cutter;
+
+/// Words of one face record.
+pub const FACE_WORDS: usize = 6;
+/// Words of an element record before its vertices.
+pub const ELEMENT_WORDS: usize = 5;
+/// Face kinds.
+pub const FACE_OUTER: u32 = 0;
+pub const FACE_RELEASED: u32 = 1;
+
+/// What a finished pass gathered (the buffer holds the records).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TopologyPass {
+    /// The change key the pass started at ([`Cutter::change_key`]).
+    pub key: u64,
+    pub elements: u32,
+    /// Words of the element section.
+    pub element_words: u32,
+    pub faces: u32,
+    /// Released faces whose corners are not vertices yet.
+    pub hidden_faces: u32,
+    /// Records left out for want of room in the buffer.
+    pub overflow: u32,
+    /// Elements per level.
+    pub per_level: [u32; 8],
+}
+
+/// A topology gathered a chunk at a time into a buffer of fixed size.
+#[derive(Debug)]
+pub struct TopologyScan {
+    /// Room for element words; faces start here in the buffer.
+    element_room: usize,
+    /// Room for faces.
+    face_room: usize,
+    next_element: usize,
+    next_voxel: usize,
+    pass: TopologyPass,
+    /// The key of the last pass that started (`None`: none yet).
+    started: Option<u64>,
+    running: bool,
+}
+
+impl Cutter {
+    /// Voxels along x, y, z.
+    pub fn dims(&self) -> [u32; 3] {
+        self.dims
+    }
+
+    /// Edge of a voxel, m.
+    pub fn voxel_size(&self) -> f64 {
+        self.voxel_size
+    }
+
+    /// The layout's deepest level.
+    pub fn max_level(&self) -> u8 {
+        self.max_level
+    }
+
+    /// Words a topology of the cutter's tissue takes now (a whole scan:
+    /// for sizing, not for a tick).
+    pub fn topology_words(&self) -> usize {
+        let lists: usize = (0..self.level.len())
+            .filter(|&e| self.alive[e])
+            .map(|e| ELEMENT_WORDS + self.vlen[e] as usize)
+            .sum();
+        lists + FACE_WORDS * self.surface_face_count()
+    }
+
+    /// A number that changes whenever the topology does: faces released,
+    /// vertices split, reconstruction operations done.
+    pub fn change_key(&self) -> u64 {
+        let t = &self.totals;
+        t.separations + t.splits + t.ops
+    }
+
+    /// Faces of the surface now (a whole scan: for sizing, not for a
+    /// tick).
+    pub fn surface_face_count(&self) -> usize {
+        let mut n = 0;
+        for i in 0..self.cells.len() {
+            if self.cells[i] != 0 {
+                let p = self.voxel_at(i);
+                n += (0..6).filter(|&f| self.face_kind(p, f).is_some()).count();
+            }
+        }
+        n
+    }
+
+    /// The kind of voxel `p`'s face `f` (`axis = f / 2`, `side = f % 2`)
+    /// if it is on the surface.
+    fn face_kind(&self, p: [u32; 3], f: usize) -> Option<u32> {
+        let (a, side) = (f / 2, f % 2);
+        let mut q = p;
+        if side == 1 {
+            q[a] += 1;
+            if q[a] >= self.dims[a] {
+                return Some(FACE_OUTER);
+            }
+        } else {
+            if q[a] == 0 {
+                return Some(FACE_OUTER);
+            }
+            q[a] -= 1;
+        }
+        let qi = self.voxel_index(q);
+        if self.cells[qi] == 0 {
+            return Some(FACE_OUTER);
+        }
+        let low = if side == 1 { self.voxel_index(p) } else { qi };
+        (self.released[low] & (1 << a) != 0).then_some(FACE_RELEASED)
+    }
+}
+
+impl TopologyScan {
+    /// A scan whose buffer ([`TopologyScan::buffer_len`]) has room for
+    /// every element and vertex list `cutter` can hold, and for
+    /// `face_room` faces.
+    pub fn new(cutter: &Cutter, face_room: usize) -> Self {
+        let element_room = ELEMENT_WORDS * cutter.level.capacity() + cutter.vpool.capacity();
+        TopologyScan {
+            element_room,
+            face_room,
+            next_element: 0,
+            next_voxel: 0,
+            pass: TopologyPass::default(),
+            started: None,
+            running: false,
+        }
+    }
+
+    /// Faces a scan of `cutter` should have room for: the surface now,
+    /// twice over, and both sides of the faces the cutter can hold
+    /// pending.
+    pub fn default_face_room(cutter: &Cutter) -> usize {
+        let now = cutter.surface_face_count();
+        (2 * now).max(now + 2 * super::PENDING_FACES)
+    }
+
+    /// Words a buffer must have.
+    pub fn buffer_len(&self) -> usize {
+        self.element_room + FACE_WORDS * self.face_room
+    }
+
+    /// Where the face section starts in the buffer.
+    pub fn face_offset(&self) -> usize {
+        self.element_room
+    }
+
+    /// True while a pass is under way.
+    pub fn running(&self) -> bool {
+        self.running
+    }
+
+    /// Starts a pass if the topology changed since the last one started
+    /// (or none has); true if one is (now) under way.
+    pub fn start_if_changed(&mut self, cutter: &Cutter) -> bool {
+        if !self.running && self.started != Some(cutter.change_key()) {
+            let key = cutter.change_key();
+            self.started = Some(key);
+            self.running = true;
+            self.next_element = 0;
+            self.next_voxel = 0;
+            self.pass = TopologyPass {
+                key,
+                ..TopologyPass::default()
+            };
+        }
+        self.running
+    }
+
+    /// Forgets the last pass, so that the next call to
+    /// [`TopologyScan::start_if_changed`] starts one (its result could not
+    /// be published).
+    pub fn again(&mut self) {
+        self.started = None;
+    }
+
+    /// Gathers up to `elements` elements and `voxels` voxels of the pass
+    /// into `buf` (which must be [`TopologyScan::buffer_len`] long and
+    /// the same buffer for the whole pass). Returns the work done (elements
+    /// + voxels) and the pass when it is complete. Allocates nothing.
+    pub fn step(
+        &mut self,
+        cutter: &Cutter,
+        buf: &mut [u32],
+        elements: usize,
+        voxels: usize,
+    ) -> (usize, Option<TopologyPass>) {
+        if !self.running {
+            return (0, None);
+        }
+        debug_assert_eq!(buf.len(), self.buffer_len());
+        let mut work = 0;
+        let ne = cutter.level.len();
+        let end = (self.next_element + elements).min(ne);
+        while self.next_element < end {
+            let e = self.next_element;
+            self.next_element += 1;
+            work += 1;
+            if cutter.alive[e] {
+                self.element(cutter, e, buf);
+            }
+        }
+        if self.next_element == ne {
+            let nvox = cutter.cells.len();
+            let end = (self.next_voxel + voxels).min(nvox);
+            while self.next_voxel < end {
+                let i = self.next_voxel;
+                self.next_voxel += 1;
+                work += 1;
+                if cutter.cells[i] != 0 {
+                    self.voxel(cutter, i, buf);
+                }
+            }
+            if self.next_voxel == nvox {
+                self.running = false;
+                return (work, Some(self.pass));
+            }
+        }
+        (work, None)
+    }
+
+    fn element(&mut self, cutter: &Cutter, e: usize, buf: &mut [u32]) {
+        let verts = cutter.verts(e as u32);
+        let at = self.pass.element_words as usize;
+        let words = ELEMENT_WORDS + verts.len();
+        if at + words > self.element_room {
+            self.pass.overflow += 1;
+            return;
+        }
+        let level = cutter.level[e];
+        let b = cutter.block[e];
+        buf[at] = e as u32;
+        buf[at + 1] =
+            level as u32 | (cutter.material[e] as u32) << 8 | (cutter.mask[e] as u32) << 16;
+        buf[at + 2] = b[0] | b[1] << 16;
+        buf[at + 3] = b[2];
+        buf[at + 4] = verts.len() as u32;
+        buf[at + ELEMENT_WORDS..at + words].copy_from_slice(verts);
+        self.pass.element_words += words as u32;
+        self.pass.elements += 1;
+        self.pass.per_level[(level as usize).min(7)] += 1;
+    }
+
+    fn voxel(&mut self, cutter: &Cutter, i: usize, buf: &mut [u32]) {
+        let p = cutter.voxel_at(i);
+        let mut owner = None;
+        for f in 0..6 {
+            let Some(kind) = cutter.face_kind(p, f) else {
+                continue;
+            };
+            let e = match owner {
+                Some(e) => e,
+                None => match cutter.element_at(p) {
+                    Some(e) => {
+                        owner = Some(e);
+                        e
+                    }
+                    None => return,
+                },
+            };
+            let (a, side) = (f / 2, f % 2);
+            let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+            // Corners (0,0) (1,0) (1,1) (0,1) in (b, c): counter-clockwise
+            // seen from +a; reversed for a face looking towards −a.
+            let mut corners = [[0u32; 3]; 4];
+            for (k, (db, dc)) in [(0, 0), (1, 0), (1, 1), (0, 1)].into_iter().enumerate() {
+                let mut q = p;
+                q[a] += side as u32;
+                q[b] += db;
+                q[c] += dc;
+                corners[if side == 1 { k } else { 3 - k }] = q;
+            }
+            let mut v = [0u32; 4];
+            let mut whole = true;
+            for (k, q) in corners.iter().enumerate() {
+                match cutter.vertex_at(e, *q) {
+                    Some((_, x)) => v[k] = x,
+                    None => whole = false,
+                }
+            }
+            if !whole {
+                self.pass.hidden_faces += 1;
+                continue;
+            }
+            if self.pass.faces as usize >= self.face_room {
+                self.pass.overflow += 1;
+                continue;
+            }
+            let at = self.element_room + FACE_WORDS * self.pass.faces as usize;
+            buf[at..at + 4].copy_from_slice(&v);
+            buf[at + 4] = e;
+            buf[at + 5] = cutter.level[e as usize] as u32
+                | kind << 8
+                | (a as u32) << 16
+                | (side as u32) << 24;
+            self.pass.faces += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Anchor, Capacity, Material};
+    use crate::cut::{Budget, CutParams, ToolMode};
+    use crate::layout::{self, BuildOptions};
+    use crate::model::{Mode, Model, Params, State, Tool, ToolShape, WallClock, Workspace};
+    use crate::volume::VoxelGrid;
+
+    const H: f64 = 1e-3;
+
+    fn setup(n: u32, ops: u32) -> (Model, State, Workspace, Cutter) {
+        let mat = Material {
+            stiffness: 500.0,
+            damping: 5.0,
+            density: 1000.0,
+            separation_threshold: 1e9,
+        };
+        let grid = VoxelGrid::full([n; 3], H);
+        let anchors = vec![Anchor::HalfSpace {
+            point: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+        }];
+        let opts = BuildOptions {
+            max_level: crate::config::deepest_level(grid.dims()),
+            densities: vec![mat.density],
+            anchors: anchors.clone(),
+            capacity: Capacity {
+                elements: 3.0,
+                vertices: 3.0,
+            },
+        };
+        let l = layout::build(&grid, &opts);
+        let params = Params {
+            mode: Mode::Bounded { alpha: 1.0 },
+            gravity: [0.0; 3],
+            timestep: 1e-3,
+            rotation_iterations: 2,
+        };
+        let model = Model::new(&l, &[mat], params).unwrap();
+        let cut = CutParams {
+            budget: Budget {
+                ops,
+                ..Budget::default()
+            },
+            tear_sweep: 4,
+            tearing: false,
+        };
+        let cutter = Cutter::new(&l, &model, &[mat], &anchors, cut);
+        let (state, ws) = (State::new(&model), Workspace::new(&model));
+        (model, state, ws, cutter)
+    }
+
+    fn pass(
+        scan: &mut TopologyScan,
+        cutter: &Cutter,
+        buf: &mut [u32],
+        chunk: usize,
+    ) -> TopologyPass {
+        assert!(scan.start_if_changed(cutter));
+        loop {
+            let (work, done) = scan.step(cutter, buf, chunk, chunk);
+            assert!(work > 0 && work <= 2 * chunk);
+            if let Some(p) = done {
+                return p;
+            }
+        }
+    }
+
+    /// The faces of a pass: corners, element, level, kind, axis, side.
+    fn faces(scan: &TopologyScan, buf: &[u32], p: &TopologyPass) -> Vec<[u32; 9]> {
+        let o = scan.face_offset();
+        (0..p.faces as usize)
+            .map(|f| {
+                let w = &buf[o + FACE_WORDS * f..o + FACE_WORDS * (f + 1)];
+                let x = w[5];
+                [
+                    w[0],
+                    w[1],
+                    w[2],
+                    w[3],
+                    w[4],
+                    x & 0xFF,
+                    x >> 8 & 0xFF,
+                    x >> 16 & 0xFF,
+                    x >> 24,
+                ]
+            })
+            .collect()
+    }
+
+    /// Every face is a voxel square on its plane, counter-clockwise seen
+    /// from outside, in rest coordinates.
+    fn check_shapes(model: &Model, faces: &[[u32; 9]]) {
+        for f in faces {
+            let r = |k: usize| model.rest_position(f[k] as usize).map(|x| x as f64 / H);
+            let (c0, c1, c3) = (r(0), r(1), r(3));
+            let (a, side) = (f[7] as usize, f[8]);
+            let e1 = [c1[0] - c0[0], c1[1] - c0[1], c1[2] - c0[2]];
+            let e3 = [c3[0] - c0[0], c3[1] - c0[1], c3[2] - c0[2]];
+            let n = [
+                e1[1] * e3[2] - e1[2] * e3[1],
+                e1[2] * e3[0] - e1[0] * e3[2],
+                e1[0] * e3[1] - e1[1] * e3[0],
+            ];
+            let want = if side == 1 { 1.0 } else { -1.0 };
+            for (k, nk) in n.iter().enumerate() {
+                let w = if k == a { want } else { 0.0 };
+                assert!((nk - w).abs() < 1e-4, "face {f:?}: normal {n:?}");
+            }
+            for k in 1..4 {
+                assert!((r(k)[a] - c0[a]).abs() < 1e-4, "face {f:?} is not flat");
+            }
+        }
+    }
+
+    #[test]
+    fn a_whole_cube_has_six_n_squared_outer_faces_and_every_element() {
+        let (model, _, _, cutter) = setup(8, 16);
+        let mut scan = TopologyScan::new(&cutter, TopologyScan::default_face_room(&cutter));
+        assert_eq!(cutter.surface_face_count(), 6 * 64);
+        let mut buf = vec![0u32; scan.buffer_len()];
+        let p = pass(&mut scan, &cutter, &mut buf, 50);
+        assert_eq!((p.faces, p.hidden_faces, p.overflow), (6 * 64, 0, 0));
+        assert_eq!(p.elements as usize, cutter.element_count());
+        assert_eq!(p.per_level.iter().sum::<u32>(), p.elements);
+        assert!(p.per_level[1] > 0, "a graded layout: {:?}", p.per_level);
+        let f = faces(&scan, &buf, &p);
+        assert!(f.iter().all(|f| f[5] == 0 && f[6] == FACE_OUTER));
+        check_shapes(&model, &f);
+        // Each element record is the cutter's.
+        let mut at = 0;
+        for _ in 0..p.elements {
+            let (e, n) = (buf[at], buf[at + 4] as usize);
+            assert_eq!(buf[at + 1] & 0xFF, cutter.level[e as usize] as u32);
+            assert_eq!(&buf[at + 5..at + 5 + n], cutter.verts(e));
+            at += ELEMENT_WORDS + n;
+        }
+        assert_eq!(at, p.element_words as usize);
+        // Unchanged tissue starts no pass.
+        assert!(!scan.start_if_changed(&cutter));
+    }
+
+    /// Tick `i` of a blade stroke down through x = 9 voxels to z = 6, then
+    /// held.
+    fn blade_tick(m: &mut Model, s: &mut State, ws: &mut Workspace, c: &mut Cutter, i: usize) {
+        let t = (i.min(200) as f32) / 200.0;
+        let r = std::f32::consts::FRAC_1_SQRT_2;
+        let tool = Tool {
+            shape: ToolShape::Capsule {
+                radius: 0.1e-3,
+                half_length: 30e-3,
+            },
+            position: [9e-3, 8e-3, (18.0 - 12.0 * t) * 1e-3],
+            orientation: [r, r, 0.0, 0.0],
+        };
+        let mut clock = WallClock::default();
+        c.tick(m, s, ws, Some((&tool, ToolMode::Blade)), &mut clock);
+    }
+
+    #[test]
+    fn a_released_face_inside_a_coarse_element_is_hidden_until_refined() {
+        let (mut model, mut state, mut ws, mut cutter) = setup(16, 0);
+        let mut scan = TopologyScan::new(&cutter, TopologyScan::default_face_room(&cutter));
+        let mut buf = vec![0u32; scan.buffer_len()];
+        for i in 0..=250 {
+            blade_tick(&mut model, &mut state, &mut ws, &mut cutter, i);
+        }
+        let released = |scan: &TopologyScan, buf: &[u32], p: &TopologyPass| {
+            let f = faces(scan, buf, p);
+            f.iter().filter(|f| f[6] == FACE_RELEASED).count() as u32
+        };
+        // No reconstruction: the blade's faces inside coarse elements have
+        // no shape yet. Every side of every released face is drawn or
+        // hidden.
+        let seps = cutter.totals().separations as u32;
+        let p = pass(&mut scan, &cutter, &mut buf, 1000);
+        assert!(p.hidden_faces > 0, "{p:?}");
+        assert_eq!(released(&scan, &buf, &p) + p.hidden_faces, 2 * seps);
+        // Reconstruction refines them; then all are drawn.
+        let mut params = *cutter.params();
+        params.budget.ops = 64;
+        cutter.set_params(params);
+        let mut clock = WallClock::default();
+        for _ in 0..2000 {
+            if cutter.queue_len() == 0 {
+                break;
+            }
+            cutter.tick(&mut model, &mut state, &mut ws, None, &mut clock);
+        }
+        assert_eq!(cutter.queue_len(), 0);
+        let seps = cutter.totals().separations as u32;
+        let p = pass(&mut scan, &cutter, &mut buf, 1000);
+        assert_eq!((p.hidden_faces, released(&scan, &buf, &p)), (0, 2 * seps));
+    }
+
+    #[test]
+    fn a_cut_shows_both_sides_of_every_released_face_once_refined() {
+        let (mut model, mut state, mut ws, mut cutter) = setup(16, 16);
+        let mut scan = TopologyScan::new(&cutter, TopologyScan::default_face_room(&cutter));
+        let mut buf = vec![0u32; scan.buffer_len()];
+        let before = pass(&mut scan, &cutter, &mut buf, 4096);
+        let mut passes = 0;
+        for i in 0..=400 {
+            blade_tick(&mut model, &mut state, &mut ws, &mut cutter, i);
+            if scan.start_if_changed(&cutter) {
+                let p = pass(&mut scan, &cutter, &mut buf, 1 << 20);
+                assert_eq!(p.elements as usize, cutter.element_count());
+                passes += 1;
+            }
+        }
+        // A pass each time the topology changed, not every tick.
+        assert!(passes > 10 && passes < 400, "{passes} passes");
+        assert_eq!(cutter.queue_len(), 0);
+        let seps = cutter.totals().separations as u32;
+        assert!(seps > 50, "{seps}");
+        // Chunked, the same records as in one go.
+        scan.again();
+        let p = pass(&mut scan, &cutter, &mut buf, 97);
+        let mut whole = vec![0u32; scan.buffer_len()];
+        scan.again();
+        let q = pass(&mut scan, &cutter, &mut whole, usize::MAX / 4);
+        assert_eq!(p, q);
+        assert_eq!(buf, whole);
+        let f = faces(&scan, &buf, &p);
+        let released = f.iter().filter(|f| f[6] == FACE_RELEASED).count() as u32;
+        assert_eq!((p.hidden_faces, released), (0, 2 * seps));
+        assert_eq!(p.faces, before.faces + released);
+        assert_eq!(p.elements as usize, cutter.element_count());
+        check_shapes(&model, &f);
+        // The two sides of a released face are different vertex copies
+        // where the cut has split them.
+        assert!(cutter.totals().splits > 0);
+    }
+}
