@@ -114,6 +114,28 @@ impl Cutter {
         n
     }
 
+    /// True when tissue voxel `i` (at `p`) has tissue on all six sides
+    /// and none of its faces released: it has no surface face. The fast
+    /// path of a pass: most voxels are inside.
+    #[inline]
+    fn interior(&self, i: usize, p: [u32; 3]) -> bool {
+        let [nx, ny, nz] = self.dims;
+        if p[0] == 0 || p[1] == 0 || p[2] == 0 || p[0] + 1 == nx || p[1] + 1 == ny || p[2] + 1 == nz
+        {
+            return false;
+        }
+        let (sy, sz) = (nx as usize, (nx * ny) as usize);
+        let c = &self.cells;
+        if c[i - 1] == 0 || c[i + 1] == 0 || c[i - sy] == 0 || c[i + sy] == 0 {
+            return false;
+        }
+        if c[i - sz] == 0 || c[i + sz] == 0 {
+            return false;
+        }
+        let r = &self.released;
+        r[i] & 7 == 0 && r[i - 1] & 1 == 0 && r[i - sy] & 2 == 0 && r[i - sz] & 4 == 0
+    }
+
     /// The kind of voxel `p`'s face `f` (`axis = f / 2`, `side = f % 2`)
     /// if it is on the surface.
     fn face_kind(&self, p: [u32; 3], f: usize) -> Option<u32> {
@@ -232,12 +254,23 @@ impl TopologyScan {
         if self.next_element == ne {
             let nvox = cutter.cells.len();
             let end = (self.next_voxel + voxels).min(nvox);
+            let [nx, ny, _] = cutter.dims;
+            let mut p = cutter.voxel_at(self.next_voxel.min(nvox.saturating_sub(1)));
             while self.next_voxel < end {
                 let i = self.next_voxel;
                 self.next_voxel += 1;
                 work += 1;
-                if cutter.cells[i] != 0 {
-                    self.voxel(cutter, i, buf);
+                if cutter.cells[i] != 0 && !cutter.interior(i, p) {
+                    self.voxel(cutter, i, p, buf);
+                }
+                p[0] += 1;
+                if p[0] == nx {
+                    p[0] = 0;
+                    p[1] += 1;
+                    if p[1] == ny {
+                        p[1] = 0;
+                        p[2] += 1;
+                    }
                 }
             }
             if self.next_voxel == nvox {
@@ -270,8 +303,8 @@ impl TopologyScan {
         self.pass.per_level[(level as usize).min(7)] += 1;
     }
 
-    fn voxel(&mut self, cutter: &Cutter, i: usize, buf: &mut [u32]) {
-        let p = cutter.voxel_at(i);
+    fn voxel(&mut self, cutter: &Cutter, i: usize, p: [u32; 3], buf: &mut [u32]) {
+        debug_assert_eq!(p, cutter.voxel_at(i));
         let mut owner = None;
         for f in 0..6 {
             let Some(kind) = cutter.face_kind(p, f) else {

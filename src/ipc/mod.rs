@@ -52,7 +52,7 @@ pub const TOPOLOGY_SUBSCRIBERS: usize = 4;
 pub const TOPOLOGY_BUFFERS: usize = 2;
 /// Voxels a topology pass gathers per tick by default (and an eighth as
 /// many elements).
-pub const TOPOLOGY_CHUNK: u32 = 4096;
+pub const TOPOLOGY_CHUNK: u32 = 2048;
 
 /// Where the services are and how often snapshots go.
 #[derive(Debug, Clone)]
