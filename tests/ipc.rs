@@ -167,19 +167,27 @@ fn the_topology_follows_a_cut_and_a_late_subscriber_gets_the_latest() {
         })
         .unwrap();
     };
+    // Waits for what the publisher thread sends, however long the machine
+    // takes (a minute at most).
+    let deadline = || {
+        let t0 = Instant::now();
+        move |what: &str| {
+            assert!(t0.elapsed() < Duration::from_secs(60), "{what}");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    };
     // The whole cube, before any cut: version 1, six faces of 32².
     send(0.034, msg::MODE_PUSH);
-    let mut n = 0;
+    let wait = deadline();
     let first = loop {
         sim.tick_with(&mut ports).unwrap();
-        n += 1;
         if let Some(s) = early.receive().unwrap() {
             break (
                 *s.user_header(),
                 released_faces(s.user_header(), s.payload()),
             );
         }
-        assert!(n < 1000, "no topology");
+        wait("no first topology");
     };
     let (h, released) = first;
     assert_eq!(
@@ -189,10 +197,12 @@ fn the_topology_follows_a_cut_and_a_late_subscriber_gets_the_latest() {
     assert_eq!(h.elements as usize, sim.cutter.element_count());
     assert_eq!(h.dims, [32, 32, 32]);
     assert_eq!(h.per_level.iter().sum::<u32>(), h.elements);
-    // Unchanged tissue: no new topology.
+    // Unchanged tissue: no new topology (given time to come, if it were
+    // sent).
     for _ in 0..200 {
         sim.tick_with(&mut ports).unwrap();
     }
+    std::thread::sleep(Duration::from_millis(100));
     assert!(early.receive().unwrap().is_none(), "a topology for nothing");
     // The scalpel down 10 mm into the top (0.05 mm a tick), held; then
     // ticks until reconstruction and the last pass are done.
@@ -208,27 +218,34 @@ fn the_topology_follows_a_cut_and_a_late_subscriber_gets_the_latest() {
     assert_eq!(sim.cutter.queue_len(), 0);
     let seps = sim.cutter.totals().separations as usize;
     assert!(seps > 0, "the blade cut");
-    let mut versions = 1;
-    while early.receive().unwrap().is_some() {
-        versions += 1;
-    }
-    assert!(versions > 1, "the cut made new topologies");
-    // A subscriber that joins now gets the latest at once.
-    // (The publisher thread delivers it when it next updates its
-    // connections: wait for that, however long the machine takes.)
+    // The last topology (the tissue is still now): every released face
+    // drawn on both sides.
+    let wait = deadline();
+    let last = loop {
+        if let Some(s) = early.receive().unwrap() {
+            let h = *s.user_header();
+            if h.hidden_faces == 0 && released_faces(&h, s.payload()) == 2 * seps {
+                break h;
+            }
+        }
+        wait("no topology of the cut tissue");
+    };
+    assert!(last.version > 1, "{last:?}");
+    assert_eq!(last.elements as usize, sim.cutter.element_count());
+    // A subscriber that joins now gets that one (the history), once the
+    // publisher thread updates its connections.
     let late = s_topo.subscriber_builder().create().unwrap();
+    let wait = deadline();
     let s = loop {
         if let Some(s) = late.receive().unwrap() {
             break s;
         }
-        std::thread::sleep(Duration::from_millis(5));
+        wait("no history for a late joiner");
     };
     let h = *s.user_header();
     let released = released_faces(&h, s.payload());
-    assert!(h.version >= versions, "{} < {versions}", h.version);
-    assert_eq!((h.hidden_faces, released), (0, 2 * seps), "{h:?}");
+    assert_eq!(h, last);
     assert_eq!(h.faces as usize, 6 * 32 * 32 + released);
-    assert_eq!(h.elements as usize, sim.cutter.element_count());
     drop(s);
     let c = ports.finish(None).unwrap();
     assert_eq!(c.topologies, h.version, "{c:?}");

@@ -234,6 +234,10 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
     for _ in 0..5 {
         sim.tick_with(&mut ports).unwrap();
     }
+    // A pass of cube-32 (its elements, then 32,768 voxels, 512 a tick)
+    // is far from done after five ticks: it ends in the counted ones.
+    let warm = ports.counts.topology_work;
+    assert!(warm > 0 && warm < 5 * 576, "{warm}");
     // Only the ticks are counted (the tracker's sends are this thread's
     // too).
     let mut n = 0;
@@ -253,9 +257,10 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
         c.snapshots > 0 && c.poses >= 300 && c.published > 600,
         "{c:?}"
     );
-    // A topology pass (a chunk of 512 voxels and 64 elements a tick) ran
-    // and was handed over within the counted ticks.
+    // The topology pass (512 voxels and 64 elements a tick) ended and
+    // was published within the counted ticks.
     assert!(c.topologies >= 1, "{c:?}");
+    assert!(c.topology_work >= 32 * 32 * 32, "{c:?}");
     assert_eq!(
         n, 0,
         "{n} allocations in 300 ticks publishing to shared memory"

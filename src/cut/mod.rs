@@ -241,6 +241,10 @@ pub struct Cutter {
     pub(crate) totals: CutTotals,
     pub(crate) stopped: bool,
     pub(crate) total_mass: f64,
+    /// Room reserved for elements and for the vertex-list pool (what the
+    /// topology's buffers are sized from; a clone's `Vec` capacities may
+    /// be smaller).
+    pub(crate) rooms: (usize, usize),
 }
 
 /// Where an element is in the model.
@@ -321,6 +325,21 @@ impl Cutter {
     /// Total mass of the tissue at the start, kg.
     pub fn total_mass(&self) -> f64 {
         self.total_mass
+    }
+
+    /// Voxels along x, y, z.
+    pub fn dims(&self) -> [u32; 3] {
+        self.dims
+    }
+
+    /// Edge of a voxel, m.
+    pub fn voxel_size(&self) -> f64 {
+        self.voxel_size
+    }
+
+    /// The layout's deepest level.
+    pub fn max_level(&self) -> u8 {
+        self.max_level
     }
 
     /// True when the voxel face between `p` and `p + e_axis` is released.

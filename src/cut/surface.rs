@@ -28,6 +28,9 @@
 
 use super::Cutter;
 
+/// The bits of `Cutter::released` that mark released faces (one per
+/// axis; the bits above mark pending ones).
+const RELEASED_BITS: u8 = 0b111;
 /// Words of one face record.
 pub const FACE_WORDS: usize = 6;
 /// Words of an element record before its vertices.
@@ -69,21 +72,6 @@ pub struct TopologyScan {
 }
 
 impl Cutter {
-    /// Voxels along x, y, z.
-    pub fn dims(&self) -> [u32; 3] {
-        self.dims
-    }
-
-    /// Edge of a voxel, m.
-    pub fn voxel_size(&self) -> f64 {
-        self.voxel_size
-    }
-
-    /// The layout's deepest level.
-    pub fn max_level(&self) -> u8 {
-        self.max_level
-    }
-
     /// Words a topology of the cutter's tissue takes now (a whole scan:
     /// for sizing, not for a tick).
     pub fn topology_words(&self) -> usize {
@@ -133,7 +121,7 @@ impl Cutter {
             return false;
         }
         let r = &self.released;
-        r[i] & 7 == 0 && r[i - 1] & 1 == 0 && r[i - sy] & 2 == 0 && r[i - sz] & 4 == 0
+        r[i] & RELEASED_BITS == 0 && r[i - 1] & 1 == 0 && r[i - sy] & 2 == 0 && r[i - sz] & 4 == 0
     }
 
     /// The kind of voxel `p`'s face `f` (`axis = f / 2`, `side = f % 2`)
@@ -166,7 +154,9 @@ impl TopologyScan {
     /// every element and vertex list `cutter` can hold, and for
     /// `face_room` faces.
     pub fn new(cutter: &Cutter, face_room: usize) -> Self {
-        let element_room = ELEMENT_WORDS * cutter.level.capacity() + cutter.vpool.capacity();
+        let (elements, pool) = cutter.rooms;
+        let element_room =
+            ELEMENT_WORDS * elements.max(cutter.level.len()) + pool.max(cutter.vpool.len());
         TopologyScan {
             element_room,
             face_room,
@@ -178,9 +168,9 @@ impl TopologyScan {
         }
     }
 
-    /// Faces a scan of `cutter` should have room for: the surface now,
-    /// twice over, and both sides of the faces the cutter can hold
-    /// pending.
+    /// Faces a scan of `cutter` should have room for: twice the surface
+    /// now, or the surface now and both sides of as many released faces as
+    /// the cutter can hold pending, whichever is more.
     pub fn default_face_room(cutter: &Cutter) -> usize {
         let now = cutter.surface_face_count();
         (2 * now).max(now + 2 * super::PENDING_FACES)
@@ -221,7 +211,7 @@ impl TopologyScan {
     /// Forgets the last pass, so that the next call to
     /// [`TopologyScan::start_if_changed`] starts one (its result could not
     /// be published).
-    pub fn again(&mut self) {
+    pub fn forget_last_pass(&mut self) {
         self.started = None;
     }
 
@@ -294,6 +284,7 @@ impl TopologyScan {
         buf[at] = e as u32;
         buf[at + 1] =
             level as u32 | (cutter.material[e] as u32) << 8 | (cutter.mask[e] as u32) << 16;
+        debug_assert!(b[0] < 1 << 16 && b[1] < 1 << 16, "block {b:?} past 16 bits");
         buf[at + 2] = b[0] | b[1] << 16;
         buf[at + 3] = b[2];
         buf[at + 4] = verts.len() as u32;
@@ -317,7 +308,13 @@ impl TopologyScan {
                         owner = Some(e);
                         e
                     }
-                    None => return,
+                    None => {
+                        // Every tissue voxel is in an element (a checked
+                        // invariant); counted if one were not.
+                        debug_assert!(false, "voxel {p:?} in no element");
+                        self.pass.overflow += 1;
+                        return;
+                    }
                 },
             };
             let (a, side) = (f / 2, f % 2);
@@ -337,7 +334,10 @@ impl TopologyScan {
             for (k, q) in corners.iter().enumerate() {
                 match cutter.vertex_at(e, *q) {
                     Some((_, x)) => v[k] = x,
-                    None => whole = false,
+                    None => {
+                        whole = false;
+                        break;
+                    }
                 }
             }
             if !whole {
@@ -577,13 +577,16 @@ mod tests {
         let seps = cutter.totals().separations as u32;
         assert!(seps > 50, "{seps}");
         // Chunked, the same records as in one go.
-        scan.again();
+        scan.forget_last_pass();
         let p = pass(&mut scan, &cutter, &mut buf, 97);
         let mut whole = vec![0u32; scan.buffer_len()];
-        scan.again();
+        scan.forget_last_pass();
         let q = pass(&mut scan, &cutter, &mut whole, usize::MAX / 4);
         assert_eq!(p, q);
-        assert_eq!(buf, whole);
+        let (ew, o) = (p.element_words as usize, scan.face_offset());
+        let fw = FACE_WORDS * p.faces as usize;
+        assert_eq!(buf[..ew], whole[..ew]);
+        assert_eq!(buf[o..o + fw], whole[o..o + fw]);
         let f = faces(&scan, &buf, &p);
         let released = f.iter().filter(|f| f[6] == FACE_RELEASED).count() as u32;
         assert_eq!((p.hidden_faces, released), (0, 2 * seps));

@@ -110,7 +110,8 @@ pub(super) fn build(
     }
 
     let pairs: usize = (0..ne as u32).map(|e| layout.vertices(e).len()).sum();
-    let mut vpool = Vec::with_capacity(2 * pairs + (ecap - ne) * 24 + 4096);
+    let vpool_room = 2 * pairs + (ecap - ne) * 24 + 4096;
+    let mut vpool = Vec::with_capacity(vpool_room);
     let mut vstart = Vec::with_capacity(ecap);
     let mut vlen = Vec::with_capacity(ecap);
     for e in 0..ne as u32 {
@@ -188,6 +189,7 @@ pub(super) fn build(
         totals: Default::default(),
         stopped: false,
         total_mass,
+        rooms: (ecap, vpool_room),
     }
 }
 

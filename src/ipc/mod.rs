@@ -49,7 +49,7 @@ pub const TOPOLOGY_BUFFER: usize = 1;
 pub const TOPOLOGY_SUBSCRIBERS: usize = 4;
 /// Topology buffers reserved at start-up: one being filled by the loop,
 /// one with the publisher thread.
-pub const TOPOLOGY_BUFFERS: usize = 2;
+pub const TOPOLOGY_POOL: usize = 2;
 /// Voxels a topology pass gathers per tick by default (and an eighth as
 /// many elements).
 pub const TOPOLOGY_CHUNK: u32 = 2048;
@@ -115,12 +115,14 @@ enum Out {
 }
 
 /// The loop's side of the topology: a pass under way and its buffer.
-struct Topology {
+struct TopologyOut {
     scan: TopologyScan,
     buf: Option<Box<[u32]>>,
     free: crossbeam_channel::Receiver<Box<[u32]>>,
     chunk: u32,
-    version: u64,
+    /// Set by the publisher thread when it could not publish a topology:
+    /// the loop gathers again, even if the tissue is still.
+    retry: std::sync::Arc<std::sync::atomic::AtomicBool>,
     start_tick: u64,
     dims: [u32; 3],
     voxel_size: f32,
@@ -140,7 +142,7 @@ pub struct Ports {
     last_mode: u8,
     /// A snapshot buffer whose hand-over failed, used first next time.
     spare: Option<Box<[f32]>>,
-    topology: Option<Topology>,
+    topology: Option<TopologyOut>,
     pub counts: IpcCounts,
 }
 
@@ -276,18 +278,18 @@ impl Ports {
                 let _ = free_tx.send(vec![0f32; 6 * max_vertices.max(1)].into_boxed_slice());
             }
         }
-        let (topo_tx, topo_free) = crossbeam_channel::bounded(TOPOLOGY_BUFFERS);
+        let (topo_tx, topo_free) = crossbeam_channel::bounded(TOPOLOGY_POOL);
         let (topology, topo_words) = if opts.topology_chunk > 0 {
             let scan = TopologyScan::new(cutter, TopologyScan::default_face_room(cutter));
-            for _ in 0..TOPOLOGY_BUFFERS {
+            for _ in 0..TOPOLOGY_POOL {
                 let _ = topo_tx.send(vec![0u32; scan.buffer_len()].into_boxed_slice());
             }
-            let t = Topology {
+            let t = TopologyOut {
                 scan,
                 buf: None,
                 free: topo_free,
                 chunk: opts.topology_chunk,
-                version: 0,
+                retry: Default::default(),
                 start_tick: 0,
                 dims: cutter.dims(),
                 voxel_size: cutter.voxel_size() as f32,
@@ -296,10 +298,11 @@ impl Ports {
             // Room in shared memory for the topology now, with a margin;
             // the publisher thread grows it if the tissue outgrows it.
             let words = cutter.topology_words() * 5 / 4;
-            let sizes = TopologySizes {
+            let sizes = TopologyPublisherSide {
                 initial_words: words,
                 face_offset: t.scan.face_offset(),
                 free: topo_tx,
+                retry: t.retry.clone(),
             };
             (Some(t), Some(sizes))
         } else {
@@ -355,6 +358,9 @@ impl Ports {
             return;
         };
         if !t.scan.running() {
+            if t.retry.swap(false, std::sync::atomic::Ordering::Relaxed) {
+                t.scan.forget_last_pass();
+            }
             if t.buf.is_none() {
                 t.buf = t.free.try_recv().ok();
             }
@@ -373,7 +379,8 @@ impl Ports {
             return;
         };
         let h = msg::TopologyHeader {
-            version: t.version + 1,
+            // Numbered by the publisher thread as it publishes.
+            version: 0,
             start_tick: t.start_tick,
             tick: out.record.tick,
             elements: p.elements,
@@ -393,9 +400,7 @@ impl Ports {
             // Not handed over: keep the buffer and gather again.
             let t = self.topology.as_mut().expect("topology is on");
             t.buf = Some(buf);
-            t.scan.again();
-        } else {
-            self.topology.as_mut().expect("topology is on").version += 1;
+            t.scan.forget_last_pass();
         }
     }
 
@@ -425,10 +430,11 @@ impl Ports {
 }
 
 /// What the publisher thread needs to know of the topology buffers.
-struct TopologySizes {
+struct TopologyPublisherSide {
     initial_words: usize,
     face_offset: usize,
     free: crossbeam_channel::Sender<Box<[u32]>>,
+    retry: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 /// The publisher thread: its own node and output ports; sends what the
@@ -436,7 +442,7 @@ struct TopologySizes {
 fn publish_thread(
     opts: &IpcOptions,
     max_vertices: usize,
-    topology: Option<TopologySizes>,
+    topology: Option<TopologyPublisherSide>,
     rx: crossbeam_channel::Receiver<Out>,
     free: crossbeam_channel::Sender<Box<[f32]>>,
     ready: crossbeam_channel::Sender<anyhow::Result<()>>,
@@ -546,12 +552,13 @@ fn publish_thread(
                 }
                 ok
             }
-            Out::Topology(h, buf) => {
+            Out::Topology(mut h, buf) => {
                 let (Some((_, port)), Some(t)) = (&topo, &topology) else {
                     continue;
                 };
                 let (ew, off) = (h.element_words as usize, t.face_offset);
                 let n = ew + surface::FACE_WORDS * h.faces as usize;
+                h.version = c.topologies + 1;
                 let ok = match port.loan_slice_uninit(n) {
                     Ok(mut s) => {
                         *s.user_header_mut() = h;
@@ -564,6 +571,9 @@ fn publish_thread(
                 let _ = t.free.try_send(buf);
                 if ok {
                     c.topologies += 1;
+                } else {
+                    // Not published: the loop gathers it again.
+                    t.retry.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
                 ok
             }

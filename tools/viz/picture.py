@@ -44,7 +44,7 @@ def blueprint() -> rrb.Blueprint:
     # along y and cuts a U across the whole block in the x–z plane (down
     # at x = 12 mm, along at z = 8 mm, up at x = 28 mm), freeing a flap.
     # Left: the surface and the cut faces, coloured by level. Right: the
-    # layout's cross-section at y = 16 mm, each element a box coloured by
+    # layout's cross-section through voxel layer y = 16, each element a box coloured by
     # level (as in the paper's Fig. 2), seen from the front, with the cut
     # through it.
     return rrb.Blueprint(
@@ -60,7 +60,7 @@ def blueprint() -> rrb.Blueprint:
                 ),
             ),
             rrb.Spatial3DView(
-                name="cross-section at y = 16 mm by level",
+                name="cross-section through y = 16 mm by level",
                 origin="world",
                 contents=["+ world/tissue/section", "+ world/tool"],
                 eye_controls=rrb.EyeControls3D(
@@ -101,7 +101,7 @@ def main() -> int:
         err = out + ".viz.err"
         with open(err, "w") as e:
             viz = subprocess.Popen(
-                [os.path.join(args.bin, "grm-viz"), "--connect", url, "--section", "y:16",
+                [os.path.join(args.bin, "grm-viz"), "--connect", url, "--section", "y:16.5",
                  "--fps", "5", "--idle", "2", *ipc],
                 stderr=e, cwd=ROOT)
         wait_for(err, "ports made")

@@ -4,11 +4,12 @@
     python read_rrd.py FILE.rrd
 
 Prints one JSON object: per entity path, the rows logged, the component
-columns, and for some components what the rows hold: the most triangles and
-vertex positions of a mesh row, and how far its vertices moved between
+columns, and for some components what the rows hold: the most triangles
+(`max_triangle_indices`, a count of triangles) and vertex positions of a
+mesh row, and how far its vertices moved between
 its first and last rows when they have the same count (`max_shift`, m);
 the values of a scalar series; the texts of a log.
-`tests/viz.rs` asserts on it.
+`tools/viz/tests/processes.rs` asserts on it.
 """
 
 import json

@@ -141,8 +141,11 @@ fn recording(args: &Args) -> anyhow::Result<rerun::RecordingStream> {
 #[derive(Default)]
 struct Viz {
     topology: Option<Topology>,
-    /// The topology's version the meshes' triangles were logged for.
-    logged_version: u64,
+    /// The topology's version and the faces drawn (outer, released) the
+    /// meshes' triangles were logged for: a frame whose snapshot lacks
+    /// some of a new topology's vertices draws fewer faces, and the next
+    /// one logs them again.
+    logged: (u64, usize, usize),
     positions: Vec<[f32; 3]>,
     outer: Mesh,
     released: Mesh,
@@ -215,6 +218,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         while let Ok(Some(s)) = feedback.receive() {
             got = true;
             rec.set_time_sequence("tick", s.tick as i64);
+            rec.set_duration_secs("time", s.time_ns as f64 * 1e-9);
             let f = s.force;
             let n = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
             rec.log("tool/force_N", &rerun::Scalars::single(n))?;
@@ -276,6 +280,8 @@ fn run(args: Args) -> anyhow::Result<()> {
 /// The topology's counts, on its own timeline point.
 fn log_topology(rec: &rerun::RecordingStream, t: &Topology) -> anyhow::Result<()> {
     let h = &t.header;
+    // The header has no run time: these are on the `tick` timeline only.
+    rec.reset_time();
     rec.set_time_sequence("tick", h.tick as i64);
     rec.log("model/elements", &rerun::Scalars::single(h.elements as f64))?;
     rec.log(
@@ -339,7 +345,12 @@ fn log_frame(
     if let Some(t) = &v.topology {
         v.skipped_faces +=
             mesh::surface(t, &v.positions, args.color, &mut v.outer, &mut v.released);
-        let new_topology = t.header.version != v.logged_version;
+        let drawn = (
+            t.header.version,
+            v.outer.positions.len(),
+            v.released.positions.len(),
+        );
+        let new_topology = drawn != v.logged;
         // Triangles and level colours change with the topology only; the
         // positions change every frame (and strain colours with them).
         for (path, m) in [
@@ -361,7 +372,7 @@ fn log_frame(
             }
             rec.log(path, &a)?;
         }
-        v.logged_version = t.header.version;
+        v.logged = drawn;
         if std::mem::take(&mut v.bare_vertices) {
             rec.log("world/tissue/vertices", &rerun::Clear::flat())?;
         }

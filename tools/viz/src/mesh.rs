@@ -34,6 +34,9 @@ pub struct Face {
 pub struct Element {
     pub id: u32,
     pub level: u8,
+    /// Which of its block's eight octants it keeps (bit `x + 2y + 4z`;
+    /// `0xFF` whole).
+    pub mask: u8,
     /// Its block, in units of its size (`2^level` voxels).
     pub block: [u32; 3],
     pub verts: (u32, u32),
@@ -75,6 +78,7 @@ impl Topology {
             t.elements.push(Element {
                 id: words[at],
                 level: (words[at + 1] & 0xFF) as u8,
+                mask: (words[at + 1] >> 16 & 0xFF) as u8,
                 block: [words[at + 2] & 0xFFFF, words[at + 2] >> 16, words[at + 3]],
                 verts: (start, start + n as u32),
             });
@@ -215,10 +219,14 @@ pub fn centres(topo: &Topology, positions: &[[f32; 3]], out: &mut Vec<([f32; 3],
 /// A box drawn for an element: its centre, half sizes, level.
 pub type SectionBox = ([f32; 3], [f32; 3], u8);
 
-/// The elements whose blocks the plane `axis = at` (in voxels, at rest)
-/// passes through, each drawn as its block (a thin slab one voxel across
-/// the plane, a little smaller than the block in it) at the mean of its
-/// vertices: a cross-section of the layout, as in the paper's Fig. 2.
+/// The elements the plane `axis = at` (in voxels, at rest) passes
+/// through, as a cross-section of the layout (the paper's Fig. 2): each
+/// octant an element keeps that the plane crosses (the whole block for a
+/// level-0 element) is a box, a tenth smaller than the octant in the plane
+/// and one voxel thick across it, at its rest centre moved by the
+/// element's mean displacement (the mean of its vertices less its block's
+/// rest centre). A plane on a block boundary shows the blocks above it:
+/// give `n + 0.5` to cut through voxel layer `n`.
 pub fn section(
     topo: &Topology,
     positions: &[[f32; 3]],
@@ -238,18 +246,47 @@ pub fn section(
         if vs.is_empty() || vs.iter().any(|&v| v as usize >= positions.len()) {
             continue;
         }
-        let mut c = [0.0f32; 3];
+        let mut mean = [0.0f32; 3];
         for &v in vs {
             for k in 0..3 {
-                c[k] += positions[v as usize][k];
+                mean[k] += positions[v as usize][k];
             }
         }
-        let c = c.map(|x| x / vs.len() as f32);
-        let mut half = [0.45 * size * h; 3];
-        half[axis] = 0.5 * h;
-        out.push((c, half, e.level));
+        let centre = |k: usize| (e.block[k] as f32 + 0.5) * size * h;
+        let shift = [0, 1, 2].map(|k| mean[k] / vs.len() as f32 - centre(k));
+        // The parts drawn: the block, or its kept octants the plane crosses.
+        let (part, parts): (f32, &[[u32; 3]]) = if e.level == 0 || e.mask == 0xFF {
+            (size, &[[0, 0, 0]])
+        } else {
+            (size / 2.0, &OCTANTS)
+        };
+        for (o, d) in parts.iter().enumerate() {
+            if part < size && e.mask & (1 << o) == 0 {
+                continue;
+            }
+            let lo_k = |k: usize| e.block[k] as f32 * size + d[k] as f32 * part;
+            if at < lo_k(axis) || at >= lo_k(axis) + part {
+                continue;
+            }
+            let c = [0, 1, 2].map(|k| (lo_k(k) + part / 2.0) * h + shift[k]);
+            let mut half = [0.45 * part * h; 3];
+            half[axis] = 0.5 * h;
+            out.push((c, half, e.level));
+        }
     }
 }
+
+/// Octant `o`'s offset in its block, in octants (`x + 2y + 4z`).
+const OCTANTS: [[u32; 3]; 8] = [
+    [0, 0, 0],
+    [1, 0, 0],
+    [0, 1, 0],
+    [1, 1, 0],
+    [0, 0, 1],
+    [1, 0, 1],
+    [0, 1, 1],
+    [1, 1, 1],
+];
 
 /// The two end points of a capsule tool (equal for a sphere), from its
 /// centre, orientation `[w, x, y, z]` and half length.
@@ -276,7 +313,7 @@ mod tests {
         // face and an outer one.
         let words = [
             7,
-            1,
+            1 | 0xFF << 16,
             0,
             0,
             4,
@@ -322,7 +359,7 @@ mod tests {
         assert_eq!((t.elements[0].id, t.elements[0].level), (7, 1));
         assert_eq!(&t.verts[2..4], &[2, 3]);
         assert_eq!(t.elements[1].verts, (4, 6));
-        assert_eq!(t.elements[0].block, [0, 0, 0]);
+        assert_eq!((t.elements[0].block, t.elements[0].mask), ([0, 0, 0], 0xFF));
         assert_eq!(
             t.faces[0],
             Face {
@@ -380,6 +417,14 @@ mod tests {
         );
         section(&t, &p, 0, 0.5, &mut b);
         assert_eq!(b.len(), 2);
+        // Keeping only octant 1 (x high), the level-1 element is one box
+        // of half its size, on the plane x = 1.5 only.
+        let mut half = t.clone();
+        half.elements[0].mask = 0b10;
+        section(&half, &p, 0, 0.5, &mut b);
+        assert_eq!(b.len(), 1);
+        section(&half, &p, 0, 1.5, &mut b);
+        assert_eq!((b[0].0, b[0].1), ([1.0, 0.0, -0.5], [0.5, 0.45, 0.45]));
         let mut c = Vec::new();
         centres(&t, &p, &mut c);
         assert_eq!(c[0], ([0.5, 0.5, 0.0], 1));
