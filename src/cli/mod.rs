@@ -2,6 +2,7 @@
 
 mod bench;
 mod cut;
+mod experiment;
 mod inspect;
 mod log;
 mod replay;
@@ -44,6 +45,10 @@ enum Command {
     /// An external logger: write every stats record of a running loop to
     /// CSV, and a summary at the end.
     Log(log::Args),
+    /// A timing-budget sweep: headless runs over volumes, levels, models,
+    /// rates, budgets and trajectories, to a CSV, PNG plots and a summary
+    /// (`merge` combines shards).
+    Experiment(experiment::Args),
 }
 
 /// Where a client process (`grm track`, `grm log`) finds a loop's
@@ -98,6 +103,7 @@ pub fn main() -> ExitCode {
         Command::Replay(args) => replay::run(args),
         Command::Track(args) => track::run(args),
         Command::Log(args) => log::run(args),
+        Command::Experiment(args) => experiment::run(args),
     };
     match result {
         Ok(code) => code,

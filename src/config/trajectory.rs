@@ -69,6 +69,29 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
+    /// The same path for a volume `k` times the size: positions scaled
+    /// about the grid's origin, a capsule's length too (its radius, the
+    /// blade's edge, kept); times and orientations unchanged.
+    pub fn scaled(&self, k: f32) -> Trajectory {
+        let tool = self.tool.map(|t| match t {
+            ToolShape::Capsule {
+                radius,
+                half_length,
+            } => ToolShape::Capsule {
+                radius,
+                half_length: half_length * k,
+            },
+            s => s,
+        });
+        Trajectory {
+            tool,
+            mode: self.mode,
+            times: self.times.clone(),
+            positions: self.positions.iter().map(|p| p.map(|x| x * k)).collect(),
+            orientations: self.orientations.clone(),
+        }
+    }
+
     /// Duration, s (the last keyframe's time).
     pub fn duration(&self) -> f64 {
         *self.times.last().unwrap_or(&0.0)

@@ -1,0 +1,327 @@
+//! `grm experiment FILE.ron --out DIR [--shard i/N]` and `grm experiment
+//! merge A.csv B.csv … --out DIR`: timing-budget sweeps. Each point of the
+//! sweep is a headless `grm run` in this process; each run is a CSV row
+//! holding the point and every field of its report, and its tick-time
+//! quantiles; the plots and `summary.md` are made from the CSV, so the
+//! shards' CSVs merged give the same outputs as one run of the whole
+//! sweep. See `docs/experiments.md`.
+
+mod plot;
+pub mod spec;
+mod table;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context;
+use grm::config;
+use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions};
+use spec::{Clock, ExperimentFile, Model, Point, VolumeAt};
+
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct Args {
+    #[command(subcommand)]
+    merge: Option<Sub>,
+    /// The experiment file (`configs/experiments/*.ron`).
+    file: Option<PathBuf>,
+    /// Where the CSV, the plots and `summary.md` go (made if missing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Run every N-th point only, from the i-th (1-based): `--shard 2/4`.
+    /// Merge the shards' CSVs with `grm experiment merge`.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Run the points on the virtual clock whatever the file says (a dry
+    /// run: quick and deterministic).
+    #[arg(long)]
+    dry_run: bool,
+    /// Do not pin the loop or ask for SCHED_FIFO (as `grm run --no-rt`).
+    #[arg(long)]
+    no_rt: bool,
+    /// Run each point this many ticks, whatever the file says (with
+    /// `--dry-run`, a quick check of a sweep).
+    #[arg(long)]
+    ticks: Option<u64>,
+}
+
+#[derive(clap::Subcommand)]
+enum Sub {
+    /// Combine shards' CSVs into one, with its plots and summary.
+    Merge(MergeArgs),
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// The shards' `results.csv` files.
+    #[arg(required = true)]
+    csv: Vec<PathBuf>,
+    /// Where the merged CSV, the plots and `summary.md` go.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    if let Some(Sub::Merge(m)) = args.merge {
+        return merge(m);
+    }
+    let file = args
+        .file
+        .context("give an experiment file (or `merge`): grm experiment FILE.ron --out DIR")?;
+    let out = args.out.context("give --out DIR")?;
+    let mut x = spec::load(&file)?;
+    if let Some(t) = args.ticks {
+        anyhow::ensure!(t > 0, "--ticks must be at least 1");
+        (x.ticks, x.seconds) = (Some(t), None);
+    }
+    let shard = args.shard.as_deref().map(spec::parse_shard).transpose()?;
+    let all = x.points();
+    let points: Vec<&Point> = match shard {
+        Some((i, n)) => all.iter().filter(|p| p.index % n == i - 1).collect(),
+        None => all.iter().collect(),
+    };
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot make {}", out.display()))?;
+    let clock = if args.dry_run || x.clock == Clock::Virtual {
+        ClockKind::Virtual
+    } else {
+        ClockKind::Real
+    };
+    eprintln!(
+        "experiment {}: {} points{} on the {} clock → {}",
+        x.name,
+        points.len(),
+        shard.map_or(String::new(), |(i, n)| format!(
+            " (shard {i}/{n} of {})",
+            all.len()
+        )),
+        clock.name(),
+        out.display()
+    );
+    let csv_path = out.join("results.csv");
+    let mut rows = Vec::new();
+    let t0 = Instant::now();
+    let mut run_secs = Vec::new();
+    for (k, p) in points.iter().enumerate() {
+        let label = describe(p);
+        let eta = eta(&x, clock, &run_secs, points.len() - k);
+        eprintln!(
+            "experiment: {} [{}/{}] {label}{eta}",
+            bar(k, points.len()),
+            k + 1,
+            points.len()
+        );
+        let t = Instant::now();
+        let row = run_point(&x, p, clock, !args.no_rt)
+            .with_context(|| format!("point {} ({label})", p.index))?;
+        run_secs.push(t.elapsed().as_secs_f64());
+        eprintln!(
+            "experiment:   {} ticks, {} deadline misses, tick p99 {} µs",
+            row.get("ticks"),
+            row.get("deadline_misses"),
+            row.get("tick_us.p99")
+        );
+        rows.push(row);
+        // Written after every run, so a long sweep stopped half-way keeps
+        // what it measured.
+        table::write(&csv_path, &rows)?;
+    }
+    eprintln!(
+        "experiment: {} {} runs in {:.0} s",
+        bar(points.len(), points.len()),
+        rows.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    outputs(&x.name, &x.description, &out, &rows)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The plots and the summary of `rows`, into `out`.
+fn outputs(name: &str, description: &str, out: &Path, rows: &[table::Row]) -> anyhow::Result<()> {
+    let pngs = plot::all(name, out, rows)?;
+    let summary = table::summary(name, description, rows, &pngs);
+    let p = out.join("summary.md");
+    std::fs::write(&p, summary).with_context(|| format!("cannot write {}", p.display()))?;
+    eprintln!(
+        "experiment: {} rows in {}, {} plots, {}",
+        rows.len(),
+        out.join("results.csv").display(),
+        pngs.len(),
+        p.display()
+    );
+    Ok(())
+}
+
+fn merge(m: MergeArgs) -> anyhow::Result<ExitCode> {
+    let mut rows = Vec::new();
+    let mut name = String::new();
+    let mut description = String::new();
+    for f in &m.csv {
+        let r = table::read(f)?;
+        if let Some(first) = r.first() {
+            name = first.get("experiment").to_string();
+            description = first.get("description").to_string();
+        }
+        rows.extend(r);
+    }
+    rows.sort_by_key(|r| r.get("point").parse::<usize>().unwrap_or(usize::MAX));
+    let before = rows.len();
+    rows.dedup_by(|a, b| a.get("point") == b.get("point") && a.get("repeat") == b.get("repeat"));
+    anyhow::ensure!(
+        rows.len() == before,
+        "the shards share points: give each shard's CSV once"
+    );
+    std::fs::create_dir_all(&m.out).with_context(|| format!("cannot make {}", m.out.display()))?;
+    table::write(&m.out.join("results.csv"), &rows)?;
+    outputs(&name, &description, &m.out, &rows)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bar(done: usize, of: usize) -> String {
+    let w = 20;
+    let f = (done * w).checked_div(of).unwrap_or(w);
+    format!("[{}{}]", "#".repeat(f), "-".repeat(w - f))
+}
+
+/// The time left, from the runs' lengths (real clock) or the mean so far.
+fn eta(x: &ExperimentFile, clock: ClockKind, done: &[f64], left: usize) -> String {
+    let mean = if done.is_empty() {
+        None
+    } else {
+        Some(done.iter().sum::<f64>() / done.len() as f64)
+    };
+    let per = match (clock, mean, x.seconds) {
+        (_, Some(m), _) => m,
+        (ClockKind::Real, None, Some(s)) => s,
+        _ => return String::new(),
+    };
+    let s = per * left as f64;
+    if s >= 90.0 {
+        format!(" (ETA {:.0} min)", s / 60.0)
+    } else {
+        format!(" (ETA {s:.0} s)")
+    }
+}
+
+fn describe(p: &Point) -> String {
+    let mut s = format!("{} {}", p.volume.label(), p.model.name());
+    if let Some(l) = p.max_level {
+        s += &format!(" level ≤{l}");
+    }
+    if let Some(r) = p.rate_hz {
+        s += &format!(" {r} Hz");
+    }
+    if let Some(b) = p.budget_us {
+        s += &format!(" {b} µs");
+    }
+    if let Some(t) = &p.trajectory {
+        s += &format!(" {}", Path::new(&t.file).display());
+    }
+    if p.repeat > 0 {
+        s += &format!(" #{}", p.repeat);
+    }
+    s
+}
+
+/// The scene of a generated volume: its text, checked like a file's.
+fn generated(v: &VolumeAt) -> anyhow::Result<config::Scene> {
+    let (src, name) = match *v {
+        VolumeAt::Sphere(n) => {
+            let c = n as f64 / 2.0;
+            (
+                format!(
+                    "Scene(volume: (voxel_size: 0.001, dims: ({n}, {n}, {n}), \
+                     shapes: [Add(Sphere(center: ({c}, {c}, {c}), radius: {c}))]), \
+                     material: (stiffness: 500.0, damping: 5.0, density: 1000.0, separation_threshold: 1.0), \
+                     anchors: [HalfSpace(point: (0, 0, {a}), normal: (0, 0, 1))])",
+                    a = n as f64 / 16.0
+                ),
+                format!("sphere-{n}"),
+            )
+        }
+        VolumeAt::Cube(n) => (
+            format!(
+                "Scene(volume: (voxel_size: 0.001, dims: ({n}, {n}, {n}), shapes: [Add(Box(min: (0, 0, 0), max: ({n}, {n}, {n})))]), \
+                 material: (stiffness: 500.0, damping: 5.0, density: 1000.0, separation_threshold: 1.0), \
+                 anchors: [HalfSpace(point: (0, 0, 1), normal: (0, 0, 1))])"
+            ),
+            format!("cube-{n}"),
+        ),
+        VolumeAt::Scene(_) => unreachable!("a scene file is loaded"),
+    };
+    let mut scene = config::parse(&src, Path::new(&name), None)?;
+    scene.name = name;
+    Ok(scene)
+}
+
+fn run_point(
+    x: &ExperimentFile,
+    p: &Point,
+    clock: ClockKind,
+    scheduling: bool,
+) -> anyhow::Result<table::Row> {
+    let mut scene = match &p.volume {
+        VolumeAt::Scene(f) => config::load(Path::new(f))?,
+        v => generated(v)?,
+    };
+    if let Some(l) = p.max_level {
+        scene.max_level = l.min(config::deepest_level(scene.grid.dims()));
+    }
+    super::run::override_timing(&mut scene, p.rate_hz, p.budget_us)?;
+    if let Some(s) = x.time_scale {
+        scene.realtime.time_scale = s;
+    }
+    if !x.gravity {
+        scene.params.gravity = [0.0; 3];
+    }
+    let traj = match &p.trajectory {
+        None => None,
+        Some(t) => {
+            let tr = config::trajectory::load(Path::new(&t.file), scene.grid.voxel_size())?;
+            Some(match (t.scale_from, p.volume.size()) {
+                (Some(from), Some(n)) => tr.scaled(n as f32 / from as f32),
+                _ => tr,
+            })
+        }
+    };
+    let time_scale = scene.realtime.time_scale;
+    let seconds = match (x.ticks, x.seconds) {
+        (Some(_), _) => None,
+        (None, Some(s)) => Some(s),
+        (None, None) => Some(
+            traj.as_ref()
+                .map_or(5.0, |t| t.duration() / time_scale + 0.5),
+        ),
+    };
+    // Room in the stats ring for every tick, so the quantiles are the
+    // whole run's.
+    let period = 1.0 / scene.realtime.rate_hz;
+    let ticks_max = x
+        .ticks
+        .unwrap_or_else(|| (seconds.unwrap_or(0.0) / period).ceil() as u64 + 16);
+    let (sim, controls) = Sim::new(
+        &scene,
+        SimOptions {
+            voxel_model: p.model == Model::Voxel,
+            clock,
+            trajectory: traj.clone(),
+            ring_ticks: Some(ticks_max.clamp(1024, 1 << 24) as usize),
+        },
+    )?;
+    let (sim, report) = rt::run(
+        sim,
+        controls,
+        RunOptions {
+            ticks: x.ticks,
+            seconds,
+            scheduling,
+            progress: false,
+            feed: if clock == ClockKind::Real { traj } else { None },
+            ipc: None,
+        },
+        None,
+    )?;
+    let mut totals: Vec<u64> = sim.stats().iter().map(|r| r.total_ns).collect();
+    totals.sort_unstable();
+    Ok(table::row(x, p, &report, &totals))
+}
