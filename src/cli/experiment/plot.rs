@@ -126,11 +126,10 @@ fn latency_cdf(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<boo
     if curves.is_empty() {
         return Ok(false);
     }
-    let xmax = curves
-        .iter()
-        .flat_map(|c| c.1.iter().copied().chain([c.2]))
-        .fold(1.0f64, f64::max)
-        * 1.05;
+    // Log-scaled: tick times span from tens of µs to the longest stall.
+    let all = || curves.iter().flat_map(|c| c.1.iter().copied().chain([c.2]));
+    let xmax = all().fold(1.0f64, f64::max) * 1.3;
+    let xmin = all().filter(|&x| x > 0.0).fold(xmax, f64::min).max(0.1) / 1.3;
     let root = SVGBackend::with_string(svg, (W, H)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let mut ch = ChartBuilder::on(&root)
@@ -141,36 +140,57 @@ fn latency_cdf(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<boo
         .margin(16)
         .x_label_area_size(44)
         .y_label_area_size(56)
-        .build_cartesian_2d(0f64..xmax, 0f64..1.0)
+        .build_cartesian_2d((xmin..xmax).log_scale(), 0f64..1.0)
         .map_err(err)?;
     ch.configure_mesh()
-        .x_desc("tick time, µs (dashed: the configuration's budget)")
+        .x_desc("tick time, µs, log scale (grey: the budgets; dashed curves: the voxel model)")
         .y_desc("fraction of ticks")
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(err)?;
-    for (i, (k, q, budget)) in curves.iter().enumerate().take(20) {
-        let c = color(i);
-        let n = q.len().max(2) - 1;
+    let mut budgets: Vec<f64> = curves.iter().map(|c| c.2).filter(|&b| b > 0.0).collect();
+    budgets.sort_by(f64::total_cmp);
+    budgets.dedup();
+    for b in budgets {
         ch.draw_series(LineSeries::new(
-            q.iter().enumerate().map(|(j, &x)| (x, j as f64 / n as f64)),
-            c.stroke_width(2),
+            [(b, 0.0), (b, 1.0)],
+            RGBColor(150, 150, 150).stroke_width(2),
         ))
-        .map_err(err)?
-        .label(k.clone())
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
-        if *budget > 0.0 {
-            ch.draw_series(DashedLineSeries::new(
-                [(*budget, 0.0), (*budget, 1.0)],
-                6,
-                4,
-                c.stroke_width(1),
-            ))
-            .map_err(err)?;
+        .map_err(err)?;
+    }
+    // The GRM and the voxel model of one volume share a colour.
+    let volumes: Vec<String> = {
+        let mut v: Vec<String> = Vec::new();
+        for (k, _, _) in &curves {
+            let vol = k.split(' ').next().unwrap_or("").to_string();
+            if !v.contains(&vol) {
+                v.push(vol);
+            }
         }
+        v
+    };
+    for (k, q, _) in curves.iter().take(24) {
+        let vol = k.split(' ').next().unwrap_or("");
+        let c = color(volumes.iter().position(|v| v == vol).unwrap_or(0));
+        let n = q.len().max(2) - 1;
+        let pts: Vec<(f64, f64)> = q
+            .iter()
+            .enumerate()
+            .map(|(j, &x)| (x.max(xmin), j as f64 / n as f64))
+            .collect();
+        let voxel = k.split(' ').nth(1) == Some("voxel");
+        let series = if voxel {
+            ch.draw_series(DashedLineSeries::new(pts, 7, 4, c.stroke_width(2)))
+        } else {
+            ch.draw_series(LineSeries::new(pts, c.stroke_width(2)))
+        };
+        series
+            .map_err(err)?
+            .label(k.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
     }
     ch.configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
+        .position(SeriesLabelPosition::UpperLeft)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
@@ -412,6 +432,7 @@ fn elements_vs_n(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<b
 /// model and (rate, budget).
 fn largest(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
     let l = super::table::largest_holding(rows);
+    let q = super::table::largest_p99_within(rows);
     if l.is_empty() {
         return Ok(false);
     }
@@ -441,22 +462,26 @@ fn largest(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
         .disable_x_mesh()
         .x_labels(n + 1)
         .x_label_formatter(&|x| segment_label(x, &labels))
-        .y_desc("n, voxels across (none: no size held)")
+        .y_desc("n, voxels across (dark: zero misses; light: p99 within budget)")
         .label_style(("sans-serif", 13))
         .draw()
         .map_err(err)?;
-    ch.draw_series(l.iter().enumerate().map(|(i, (m, _, _, best))| {
-        let h = best.map_or(0.0, |(s, _)| s as f64);
-        let c = if m == "voxel" { color(1) } else { color(0) };
-        let (a, b) = (
-            SegmentValue::Exact(i as u32),
-            SegmentValue::Exact(i as u32 + 1),
-        );
-        let mut r = Rectangle::new([(a, 0.0), (b, h)], c.filled());
-        r.set_margin(0, 0, 40, 40);
-        r
-    }))
-    .map_err(err)?;
+    for (k, set) in [&q, &l].into_iter().enumerate() {
+        ch.draw_series(set.iter().enumerate().map(|(i, (m, _, _, best))| {
+            let h = best.map_or(0.0, |(s, _)| s as f64);
+            let c = if m == "voxel" { color(1) } else { color(0) };
+            let c = if k == 0 { c.mix(0.35) } else { c.mix(1.0) };
+            let (a, b) = (
+                SegmentValue::Exact(i as u32),
+                SegmentValue::Exact(i as u32 + 1),
+            );
+            let mut r = Rectangle::new([(a, 0.0), (b, h)], c.filled());
+            let side = if k == 0 { 30 } else { 55 };
+            r.set_margin(0, 0, side, side);
+            r
+        }))
+        .map_err(err)?;
+    }
     root.present().map_err(err)?;
     drop(ch);
     drop(root);

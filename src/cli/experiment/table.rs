@@ -195,6 +195,22 @@ pub type Holding = (String, String, String, Option<(u32, u64)>);
 /// The largest generated size that held zero misses, per model and
 /// (rate, budget), from the rows of generated volumes.
 pub fn largest_holding(rows: &[Row]) -> Vec<Holding> {
+    largest_by(rows, |r| r.num("deadline_misses") == Some(0.0))
+}
+
+/// The same, for a run whose 99th-percentile tick fits its budget: a
+/// measure that a few ticks lost to the machine (a VM's stolen time) do
+/// not decide.
+pub fn largest_p99_within(rows: &[Row]) -> Vec<Holding> {
+    largest_by(rows, |r| match (r.num("tick_us.p99"), r.num("budget_us")) {
+        (Some(p), Some(b)) => p <= b,
+        _ => false,
+    })
+}
+
+/// The largest generated size whose every repeat satisfies `ok`, per
+/// model and (rate, budget).
+fn largest_by(rows: &[Row], ok: impl Fn(&Row) -> bool) -> Vec<Holding> {
     let mut keys: Vec<(String, String, String)> = Vec::new();
     for r in rows.iter().filter(|r| !r.get("size").is_empty()) {
         let k = (
@@ -228,13 +244,13 @@ pub fn largest_holding(rows: &[Row]) -> Vec<Holding> {
                             && r.get("size") == n.to_string()
                     })
                     .collect();
-                let ok = runs.iter().all(|r| r.num("deadline_misses") == Some(0.0));
+                let held = runs.iter().all(|r| ok(r));
                 let ticks = runs
                     .iter()
                     .filter_map(|r| r.num("ticks"))
                     .fold(f64::INFINITY, f64::min);
                 let ticks = if ticks.is_finite() { ticks as u64 } else { 0 };
-                (ok && !runs.is_empty(), ticks)
+                (held && !runs.is_empty(), ticks)
             };
             let best = sizes
                 .iter()
@@ -361,15 +377,16 @@ pub fn summary(name: &str, description: &str, rows: &[Row], pngs: &[String]) -> 
         }
     }
     let largest = largest_holding(rows);
+    let p99 = largest_p99_within(rows);
     if !largest.is_empty() {
         s += "\n## The largest volume that holds the rate\n\n";
-        s += "With zero deadline misses in every repeat.\n\n";
-        s += "| model | rate Hz | budget µs | largest size (voxels across) |\n|---|---|---|---|\n";
-        for (m, rate, b, best) in &largest {
-            s += &format!(
-                "| {m} | {rate} | {b} | {} |\n",
-                best.map_or("none of those run".to_string(), |(n, _)| n.to_string())
-            );
+        s += "The largest generated size (voxels across) with zero deadline misses in every repeat, and with every repeat's 99th-percentile tick within the budget.\n\n";
+        s += "| model | rate Hz | budget µs | zero misses | p99 within budget |\n|---|---|---|---|---|\n";
+        let size = |b: &Option<(u32, u64)>| {
+            b.map_or("none of those run".to_string(), |(n, _)| n.to_string())
+        };
+        for ((m, rate, b, best), (_, _, _, q)) in largest.iter().zip(&p99) {
+            s += &format!("| {m} | {rate} | {b} | {} | {} |\n", size(best), size(q));
         }
     }
     if !pngs.is_empty() {
