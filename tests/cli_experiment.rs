@@ -127,7 +127,10 @@ fn a_tiny_sweep_writes_its_rows_plots_and_summary() {
     assert_eq!(pngs, 5, "the five plots");
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("# Experiment `tiny`"));
-    assert!(summary.contains("| voxel | 1000.0 | 30.0 |"), "{summary}");
+    assert!(
+        summary.contains("| voxel sphere cut-sphere-64 1000.0 Hz 30.0 µs |"),
+        "{summary}"
+    );
     assert!(summary.contains("![latency-cdf.png](latency-cdf.png)"));
 }
 
@@ -150,14 +153,20 @@ fn shards_merged_give_the_whole_sweep() {
         ]);
         assert!(err.contains(&format!("shard {i}/3 of 8")), "{err}");
     }
-    let (_, s1) = csv(Path::new(&d("s1/results.csv")));
-    assert_eq!(s1.len(), 3, "points 0, 3, 6");
+    let (h1, s1) = csv(Path::new(&d("s1/results.csv")));
+    let point = h1.iter().position(|h| h == "point").unwrap();
+    let points: Vec<&str> = s1.iter().map(|r| r[point].as_str()).collect();
+    assert_eq!(points, ["0", "3", "6"]);
+    // A shard with no points writes an empty CSV, which merges as none.
+    ok(&["experiment", f, "--out", &d("s9"), "--shard", "9/9"]);
+    assert_eq!(std::fs::read_to_string(d("s9/results.csv")).unwrap(), "");
     ok(&[
         "experiment",
         "merge",
         &d("s3/results.csv"),
         &d("s1/results.csv"),
         &d("s2/results.csv"),
+        &d("s9/results.csv"),
         "--out",
         &d("merged"),
     ]);

@@ -271,6 +271,35 @@ mod tests {
     }
 
     #[test]
+    fn scaling_moves_positions_and_a_capsule_s_length_only() {
+        let src = SRC.replace(
+            "Trajectory(",
+            "Trajectory(tool: Capsule(radius: 0.5, half_length: 40),",
+        );
+        let tr = parse(&src, Path::new("t.ron"), 0.001).unwrap();
+        let half = tr.scaled(0.5);
+        assert_eq!(half.duration(), tr.duration());
+        for t in [0.0, 0.5, 2.0, 9.0] {
+            let ((p, q), (hp, hq)) = (tr.pose_at(t), half.pose_at(t));
+            assert_eq!(q, hq);
+            for k in 0..3 {
+                assert!((hp[k] - 0.5 * p[k]).abs() < 1e-7, "{t}: {p:?} {hp:?}");
+            }
+        }
+        assert_eq!(
+            half.tool,
+            Some(ToolShape::Capsule {
+                radius: 0.0005,
+                half_length: 0.02
+            })
+        );
+        // A sphere's radius is kept.
+        let ball = SRC.replace("Trajectory(", "Trajectory(tool: Sphere(radius: 4),");
+        let tr = parse(&ball, Path::new("t.ron"), 0.001).unwrap();
+        assert_eq!(tr.scaled(2.0).tool, tr.tool);
+    }
+
+    #[test]
     fn times_must_increase() {
         let bad = SRC.replace("t: 3.0", "t: 0.5");
         let e = parse(&bad, Path::new("t.ron"), 0.001).unwrap_err();

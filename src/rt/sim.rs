@@ -336,6 +336,11 @@ impl Sim {
         &self.ring
     }
 
+    /// Every tick's time so far (ns), in the HDR histogram.
+    pub fn tick_histogram(&self) -> &super::stats::Histogram {
+        &self.hist
+    }
+
     /// The hash of the tissue's state (see [`State::hash`]).
     pub fn state_hash(&self) -> u64 {
         self.state.hash(&self.model)

@@ -82,6 +82,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => all.iter().collect(),
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot make {}", out.display()))?;
+    // Every scene, trajectory and timing checked before the first run, so
+    // a typo does not stop a sweep hours in.
+    for p in &points {
+        prepare(&x, p).with_context(|| format!("point {} ({})", p.index, describe(p)))?;
+    }
     let clock = if args.dry_run || x.clock == Clock::Virtual {
         ClockKind::Virtual
     } else {
@@ -99,6 +104,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         out.display()
     );
     let csv_path = out.join("results.csv");
+    // Written now (empty) so that no earlier sweep's rows stay behind.
+    table::write(&csv_path, &[])?;
     let mut rows = Vec::new();
     let t0 = Instant::now();
     let mut run_secs = Vec::new();
@@ -153,24 +160,48 @@ fn outputs(name: &str, description: &str, out: &Path, rows: &[table::Row]) -> an
 }
 
 fn merge(m: MergeArgs) -> anyhow::Result<ExitCode> {
-    let mut rows = Vec::new();
-    let mut name = String::new();
-    let mut description = String::new();
+    let mut rows: Vec<table::Row> = Vec::new();
     for f in &m.csv {
         let r = table::read(f)?;
-        if let Some(first) = r.first() {
-            name = first.get("experiment").to_string();
-            description = first.get("description").to_string();
+        if let (Some(a), Some(b)) = (rows.first(), r.first()) {
+            let names = |x: &table::Row| x.cols.iter().map(|c| c.0.clone()).collect::<Vec<_>>();
+            anyhow::ensure!(
+                a.get("experiment") == b.get("experiment"),
+                "{}: experiment `{}`, not `{}`",
+                f.display(),
+                b.get("experiment"),
+                a.get("experiment")
+            );
+            anyhow::ensure!(
+                names(a) == names(b),
+                "{}: other columns than the first file's (another version of grm?)",
+                f.display()
+            );
         }
         rows.extend(r);
     }
+    anyhow::ensure!(!rows.is_empty(), "the files hold no runs");
+    let name = rows[0].get("experiment").to_string();
+    let description = rows[0].get("description").to_string();
     rows.sort_by_key(|r| r.get("point").parse::<usize>().unwrap_or(usize::MAX));
     let before = rows.len();
-    rows.dedup_by(|a, b| a.get("point") == b.get("point") && a.get("repeat") == b.get("repeat"));
+    rows.dedup_by(|a, b| a.get("point") == b.get("point"));
     anyhow::ensure!(
         rows.len() == before,
         "the shards share points: give each shard's CSV once"
     );
+    let idx: Vec<usize> = rows
+        .iter()
+        .filter_map(|r| r.get("point").parse().ok())
+        .collect();
+    if let Some(&last) = idx.last() {
+        let missing = last + 1 - idx.len();
+        if missing > 0 {
+            eprintln!(
+                "experiment: {missing} points up to {last} are not in these files (a shard missing?)"
+            );
+        }
+    }
     std::fs::create_dir_all(&m.out).with_context(|| format!("cannot make {}", m.out.display()))?;
     table::write(&m.out.join("results.csv"), &rows)?;
     outputs(&name, &description, &m.out, &rows)?;
@@ -183,7 +214,8 @@ fn bar(done: usize, of: usize) -> String {
     format!("[{}{}]", "#".repeat(f), "-".repeat(w - f))
 }
 
-/// The time left, from the runs' lengths (real clock) or the mean so far.
+/// The time left: the mean of the runs so far, or before the first, the
+/// runs' length on the real clock.
 fn eta(x: &ExperimentFile, clock: ClockKind, done: &[f64], left: usize) -> String {
     let mean = if done.is_empty() {
         None
@@ -234,7 +266,10 @@ fn generated(v: &VolumeAt) -> anyhow::Result<config::Scene> {
                      shapes: [Add(Sphere(center: ({c}, {c}, {c}), radius: {c}))]), \
                      material: (stiffness: 500.0, damping: 5.0, density: 1000.0, separation_threshold: 1.0), \
                      anchors: [HalfSpace(point: (0, 0, {a}), normal: (0, 0, 1))])",
-                    a = n as f64 / 16.0
+                    // Its lowest sixteenth, like sphere-64, and at least four
+                    // voxels: a thinner cap does not hold a small ball up
+                    // under gravity (it sags off the blade's path).
+                    a = (n as f64 / 16.0).max(4.0).round()
                 ),
                 format!("sphere-{n}"),
             )
@@ -243,7 +278,7 @@ fn generated(v: &VolumeAt) -> anyhow::Result<config::Scene> {
             format!(
                 "Scene(volume: (voxel_size: 0.001, dims: ({n}, {n}, {n}), shapes: [Add(Box(min: (0, 0, 0), max: ({n}, {n}, {n})))]), \
                  material: (stiffness: 500.0, damping: 5.0, density: 1000.0, separation_threshold: 1.0), \
-                 anchors: [HalfSpace(point: (0, 0, 1), normal: (0, 0, 1))])"
+                 anchors: [HalfSpace(point: (0, 0, 0), normal: (0, 0, 1))])"
             ),
             format!("cube-{n}"),
         ),
@@ -254,12 +289,12 @@ fn generated(v: &VolumeAt) -> anyhow::Result<config::Scene> {
     Ok(scene)
 }
 
-fn run_point(
+/// A point's scene with its timing, gravity and level, and its
+/// trajectory, checked.
+fn prepare(
     x: &ExperimentFile,
     p: &Point,
-    clock: ClockKind,
-    scheduling: bool,
-) -> anyhow::Result<table::Row> {
+) -> anyhow::Result<(config::Scene, Option<config::trajectory::Trajectory>)> {
     let mut scene = match &p.volume {
         VolumeAt::Scene(f) => config::load(Path::new(f))?,
         v => generated(v)?,
@@ -284,6 +319,16 @@ fn run_point(
             })
         }
     };
+    Ok((scene, traj))
+}
+
+fn run_point(
+    x: &ExperimentFile,
+    p: &Point,
+    clock: ClockKind,
+    scheduling: bool,
+) -> anyhow::Result<table::Row> {
+    let (scene, traj) = prepare(x, p)?;
     let time_scale = scene.realtime.time_scale;
     let seconds = match (x.ticks, x.seconds) {
         (Some(_), _) => None,
@@ -293,19 +338,13 @@ fn run_point(
                 .map_or(5.0, |t| t.duration() / time_scale + 0.5),
         ),
     };
-    // Room in the stats ring for every tick, so the quantiles are the
-    // whole run's.
-    let period = 1.0 / scene.realtime.rate_hz;
-    let ticks_max = x
-        .ticks
-        .unwrap_or_else(|| (seconds.unwrap_or(0.0) / period).ceil() as u64 + 16);
     let (sim, controls) = Sim::new(
         &scene,
         SimOptions {
             voxel_model: p.model == Model::Voxel,
             clock,
             trajectory: traj.clone(),
-            ring_ticks: Some(ticks_max.clamp(1024, 1 << 24) as usize),
+            ring_ticks: None,
         },
     )?;
     let (sim, report) = rt::run(
@@ -321,7 +360,6 @@ fn run_point(
         },
         None,
     )?;
-    let mut totals: Vec<u64> = sim.stats().iter().map(|r| r.total_ns).collect();
-    totals.sort_unstable();
-    Ok(table::row(x, p, &report, &totals))
+    let level = (p.model == Model::Grm).then_some(scene.max_level);
+    Ok(table::row(x, p, level, &report, sim.tick_histogram()))
 }

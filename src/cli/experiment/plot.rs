@@ -104,11 +104,12 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
     if n == 0 { 0.0 } else { s / n as f64 }
 }
 
-/// Tick-time CDF per configuration (repeats pooled by quantile), with each
-/// configuration's budget as a dashed line.
+/// Tick-time CDF per configuration (repeats pooled by quantile), one
+/// panel per budget with the budget marked; a volume's GRM and voxel
+/// model share a colour, the voxel model dashed.
 fn latency_cdf(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
-    let g = groups(rows, Row::config);
-    let curves: Vec<(String, Vec<f64>, f64)> = g
+    // (label, volume, voxel?, quantiles, budget)
+    let curves: Vec<(String, String, bool, Vec<f64>, f64)> = groups(rows, Row::config)
         .iter()
         .filter_map(|(k, rs)| {
             let cdfs: Vec<Vec<f64>> = rs
@@ -120,84 +121,86 @@ fn latency_cdf(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<boo
             let q: Vec<f64> = (0..n)
                 .map(|i| mean(cdfs.iter().map(|c| c[i.min(c.len() - 1)])))
                 .collect();
-            Some((k.clone(), q, rs[0].num("budget_us").unwrap_or(0.0)))
+            let r = rs[0];
+            Some((
+                k.clone(),
+                r.get("volume").to_string(),
+                r.get("point.model") == "voxel",
+                q,
+                r.num("budget_us").unwrap_or(0.0),
+            ))
         })
         .collect();
     if curves.is_empty() {
         return Ok(false);
     }
-    // Log-scaled: tick times span from tens of µs to the longest stall.
-    let all = || curves.iter().flat_map(|c| c.1.iter().copied().chain([c.2]));
-    let xmax = all().fold(1.0f64, f64::max) * 1.3;
-    let xmin = all().filter(|&x| x > 0.0).fold(xmax, f64::min).max(0.1) / 1.3;
-    let root = SVGBackend::with_string(svg, (W, H)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let mut ch = ChartBuilder::on(&root)
-        .caption(
-            format!("{name}: tick time, CDF per configuration"),
-            ("sans-serif", 22),
-        )
-        .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(56)
-        .build_cartesian_2d((xmin..xmax).log_scale(), 0f64..1.0)
-        .map_err(err)?;
-    ch.configure_mesh()
-        .x_desc("tick time, µs, log scale (grey: the budgets; dashed curves: the voxel model)")
-        .y_desc("fraction of ticks")
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(err)?;
-    let mut budgets: Vec<f64> = curves.iter().map(|c| c.2).filter(|&b| b > 0.0).collect();
+    let mut budgets: Vec<f64> = curves.iter().map(|c| c.4).collect();
     budgets.sort_by(f64::total_cmp);
     budgets.dedup();
-    for b in budgets {
+    let mut volumes: Vec<&str> = Vec::new();
+    for c in &curves {
+        if !volumes.contains(&c.1.as_str()) {
+            volumes.push(&c.1);
+        }
+    }
+    // Log-scaled: tick times span from tens of µs to the longest stall.
+    let all = || curves.iter().flat_map(|c| c.3.iter().copied().chain([c.4]));
+    let xmax = all().fold(1.0f64, f64::max) * 1.3;
+    let xmin = all().filter(|&x| x > 0.0).fold(xmax, f64::min).max(0.1) / 1.3;
+    let root =
+        SVGBackend::with_string(svg, (W * budgets.len().min(3) as u32, H)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let panels = root.split_evenly((1, budgets.len().min(3)));
+    for (panel, &budget) in panels.iter().zip(&budgets) {
+        let mut ch = ChartBuilder::on(panel)
+            .caption(
+                format!("{name}: tick time, CDF (budget {budget} µs)"),
+                ("sans-serif", 22),
+            )
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(56)
+            .build_cartesian_2d((xmin..xmax).log_scale(), 0f64..1.0)
+            .map_err(err)?;
+        ch.configure_mesh()
+            .x_desc("tick time, µs, log scale (grey: the budget; dashed: the voxel model)")
+            .y_desc("fraction of ticks")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
         ch.draw_series(LineSeries::new(
-            [(b, 0.0), (b, 1.0)],
+            [(budget, 0.0), (budget, 1.0)],
             RGBColor(150, 150, 150).stroke_width(2),
         ))
         .map_err(err)?;
-    }
-    // The GRM and the voxel model of one volume share a colour.
-    let volumes: Vec<String> = {
-        let mut v: Vec<String> = Vec::new();
-        for (k, _, _) in &curves {
-            let vol = k.split(' ').next().unwrap_or("").to_string();
-            if !v.contains(&vol) {
-                v.push(vol);
-            }
+        for (k, vol, voxel, q, _) in curves.iter().filter(|c| c.4 == budget) {
+            let c = color(volumes.iter().position(|v| v == vol).unwrap_or(0));
+            let n = q.len().max(2) - 1;
+            let pts: Vec<(f64, f64)> = q
+                .iter()
+                .enumerate()
+                .map(|(j, &x)| (x.max(xmin), j as f64 / n as f64))
+                .collect();
+            let series = if *voxel {
+                ch.draw_series(DashedLineSeries::new(pts, 7, 4, c.stroke_width(2)))
+            } else {
+                ch.draw_series(LineSeries::new(pts, c.stroke_width(2)))
+            };
+            let label = k.split(" 1000.0 Hz").next().unwrap_or(k).to_string();
+            series.map_err(err)?.label(label).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            });
         }
-        v
-    };
-    for (k, q, _) in curves.iter().take(24) {
-        let vol = k.split(' ').next().unwrap_or("");
-        let c = color(volumes.iter().position(|v| v == vol).unwrap_or(0));
-        let n = q.len().max(2) - 1;
-        let pts: Vec<(f64, f64)> = q
-            .iter()
-            .enumerate()
-            .map(|(j, &x)| (x.max(xmin), j as f64 / n as f64))
-            .collect();
-        let voxel = k.split(' ').nth(1) == Some("voxel");
-        let series = if voxel {
-            ch.draw_series(DashedLineSeries::new(pts, 7, 4, c.stroke_width(2)))
-        } else {
-            ch.draw_series(LineSeries::new(pts, c.stroke_width(2)))
-        };
-        series
-            .map_err(err)?
-            .label(k.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+        ch.configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
     }
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(err)?;
     root.present().map_err(err)?;
-    drop(ch);
+    drop(panels);
     drop(root);
     Ok(true)
 }
@@ -281,12 +284,12 @@ fn miss_rate(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool>
 /// The five phases, ns per element and model step, as stacked bars per
 /// volume and model (the paper's Table 1 and Fig. 11).
 fn phases(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
-    const PHASES: [(&str, &str); 5] = [
-        ("elastic", "(a) elastic force"),
-        ("reconstruction", "(b) reconstruction"),
-        ("summation", "(c) force summation"),
-        ("update", "(d) update"),
-        ("collision", "(e) collision"),
+    const LABELS: [&str; 5] = [
+        "(a) elastic force",
+        "(b) reconstruction",
+        "(c) force summation",
+        "(d) update",
+        "(e) collision",
     ];
     let bars: Vec<(String, [f64; 5])> = super::table::phase_table(rows)
         .into_iter()
@@ -322,7 +325,7 @@ fn phases(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
         .label_style(("sans-serif", 13))
         .draw()
         .map_err(err)?;
-    for (p, (_, label)) in PHASES.iter().enumerate() {
+    for (p, label) in LABELS.iter().enumerate() {
         let c = color(p);
         ch.draw_series(bars.iter().enumerate().map(|(i, (_, v))| {
             let base: f64 = v[..p].iter().sum();
@@ -428,8 +431,9 @@ fn elements_vs_n(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<b
     Ok(true)
 }
 
-/// The largest generated size that held the rate with zero misses, per
-/// model and (rate, budget).
+/// The largest generated size that held the rate with zero misses (dark)
+/// and with its p99 within the budget (light), per model, volume kind,
+/// level, trajectory, rate and budget.
 fn largest(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
     let l = super::table::largest_holding(rows);
     let q = super::table::largest_p99_within(rows);
@@ -444,10 +448,7 @@ fn largest(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
     let root = SVGBackend::with_string(svg, (W, H)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let n = l.len();
-    let labels: Vec<String> = l
-        .iter()
-        .map(|(m, r, b, _)| format!("{m} {r} Hz {b} µs"))
-        .collect();
+    let labels: Vec<String> = l.iter().map(|(k, _)| k.replace(".0 ", " ")).collect();
     let mut ch = ChartBuilder::on(&root)
         .caption(
             format!("{name}: the largest size with zero deadline misses"),
@@ -467,9 +468,13 @@ fn largest(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
         .draw()
         .map_err(err)?;
     for (k, set) in [&q, &l].into_iter().enumerate() {
-        ch.draw_series(set.iter().enumerate().map(|(i, (m, _, _, best))| {
-            let h = best.map_or(0.0, |(s, _)| s as f64);
-            let c = if m == "voxel" { color(1) } else { color(0) };
+        ch.draw_series(set.iter().enumerate().map(|(i, (key, best))| {
+            let h = best.map_or(0.0, |s| s as f64);
+            let c = if key.starts_with("voxel") {
+                color(1)
+            } else {
+                color(0)
+            };
             let c = if k == 0 { c.mix(0.35) } else { c.mix(1.0) };
             let (a, b) = (
                 SegmentValue::Exact(i as u32),

@@ -10,7 +10,7 @@ use serde::Deserialize;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Experiment")]
 pub struct ExperimentFile {
-    /// Names the output's files and headings.
+    /// Names the summary's heading and the plots' titles.
     pub name: String,
     /// A line for the summary.
     #[serde(default)]
@@ -91,15 +91,14 @@ impl Model {
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Volume {
-    /// A scene file (relative to the experiment file's directory's
-    /// repository root, i.e. the working directory, or absolute).
+    /// A scene file (relative to the working directory, or absolute).
     Scene(String),
     /// A ball of tissue of each diameter (voxels of 1 mm), held at its
-    /// lowest sixteenth, like `sphere-64`.
+    /// lowest sixteenth (at least 4 voxels), like `sphere-64`.
     Sphere { sizes: Vec<u32> },
-    /// A full cube of each edge (voxels of 1 mm), held at its bottom
-    /// layer.
+    /// A full cube of each edge (voxels of 1 mm), held at its bottom face.
     Cube { sizes: Vec<u32> },
 }
 

@@ -104,9 +104,16 @@ fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>)
     }
 }
 
-/// The row of a run: the point, then the report, then the quantiles of
-/// its tick times `totals` (ns, sorted).
-pub fn row(x: &ExperimentFile, p: &Point, report: &grm::rt::Report, totals: &[u64]) -> Row {
+/// The row of a run: the point (with the deepest level the GRM used,
+/// after clamping to what the volume allows), then the report, then the
+/// quantiles of its tick times from `hist`.
+pub fn row(
+    x: &ExperimentFile,
+    p: &Point,
+    level: Option<u8>,
+    report: &grm::rt::Report,
+    hist: &grm::rt::stats::Histogram,
+) -> Row {
     let opt = |v: Option<String>| v.unwrap_or_default();
     let mut cols = vec![
         ("experiment".to_string(), x.name.clone()),
@@ -121,8 +128,9 @@ pub fn row(x: &ExperimentFile, p: &Point, report: &grm::rt::Report, totals: &[u6
         ("point.model".to_string(), p.model.name().to_string()),
         (
             "point.max_level".to_string(),
-            opt(p.max_level.map(|l| l.to_string())),
+            opt(level.map(|l| l.to_string())),
         ),
+        ("point.gravity".to_string(), x.gravity.to_string()),
         (
             "point.trajectory".to_string(),
             opt(p.trajectory.as_ref().map(|t| t.file.clone())),
@@ -131,14 +139,7 @@ pub fn row(x: &ExperimentFile, p: &Point, report: &grm::rt::Report, totals: &[u6
     let v = serde_json::to_value(report).expect("a report serialises");
     flatten("", &v, &mut cols);
     let q: Vec<String> = (0..QUANTILES)
-        .map(|i| {
-            if totals.is_empty() {
-                String::new()
-            } else {
-                let k = ((i as f64 / 100.0) * (totals.len() - 1) as f64).round() as usize;
-                format!("{:.1}", totals[k] as f64 / 1e3)
-            }
-        })
+        .map(|i| format!("{:.1}", hist.quantile(i as f64 / 100.0) as f64 / 1e3))
         .collect();
     cols.push(("cdf_us".to_string(), q.join(";")));
     Row { cols }
@@ -149,11 +150,13 @@ pub fn row(x: &ExperimentFile, p: &Point, report: &grm::rt::Report, totals: &[u6
 pub fn write(path: &Path, rows: &[Row]) -> anyhow::Result<()> {
     let mut w =
         csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+    // No rows (a shard with no points): an empty file.
     if let Some(first) = rows.first() {
         w.write_record(first.cols.iter().map(|(k, _)| k))?;
         for r in rows {
             anyhow::ensure!(
-                r.cols.len() == first.cols.len(),
+                r.cols.len() == first.cols.len()
+                    && r.cols.iter().zip(&first.cols).all(|(a, b)| a.0 == b.0),
                 "rows with different columns (point {})",
                 r.get("point")
             );
@@ -164,10 +167,14 @@ pub fn write(path: &Path, rows: &[Row]) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Reads a `results.csv`.
+/// Reads a `results.csv` (an empty file: no rows).
 pub fn read(path: &Path) -> anyhow::Result<Vec<Row>> {
-    let mut r =
-        csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if text.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut r = csv::Reader::from_reader(text.as_bytes());
     let header: Vec<String> = r.headers()?.iter().map(String::from).collect();
     anyhow::ensure!(
         header.iter().any(|h| h == "point") && header.iter().any(|h| h == "cdf_us"),
@@ -188,12 +195,27 @@ pub fn read(path: &Path) -> anyhow::Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// Per model, rate and budget: the largest generated size that held, with
-/// the fewest ticks any of its repeats ran (`None`: no size held).
-pub type Holding = (String, String, String, Option<(u32, u64)>);
+/// What a largest size is found for: the model, the kind of volume, the
+/// deepest level, the trajectory, the rate and the budget (every repeat
+/// and size of them pooled).
+pub fn holding_key(r: &Row) -> String {
+    let kind = r.get("volume").split('-').next().unwrap_or("");
+    let mut k = format!("{} {kind}", r.get("point.model"));
+    if !r.get("point.max_level").is_empty() {
+        k += &format!(" level ≤{}", r.get("point.max_level"));
+    }
+    let t = r.trajectory();
+    if !t.is_empty() {
+        k += &format!(" {t}");
+    }
+    k + &format!(" {} Hz {} µs", r.get("rate_hz"), r.get("budget_us"))
+}
 
-/// The largest generated size that held zero misses, per model and
-/// (rate, budget), from the rows of generated volumes.
+/// Per [`holding_key`]: the largest generated size that held (`None`: no
+/// size did).
+pub type Holding = (String, Option<u32>);
+
+/// The largest generated size that held zero misses, per [`holding_key`].
 pub fn largest_holding(rows: &[Row]) -> Vec<Holding> {
     largest_by(rows, |r| r.num("deadline_misses") == Some(0.0))
 }
@@ -209,55 +231,36 @@ pub fn largest_p99_within(rows: &[Row]) -> Vec<Holding> {
 }
 
 /// The largest generated size whose every repeat satisfies `ok`, per
-/// model and (rate, budget).
+/// [`holding_key`], in first-seen order.
 fn largest_by(rows: &[Row], ok: impl Fn(&Row) -> bool) -> Vec<Holding> {
-    let mut keys: Vec<(String, String, String)> = Vec::new();
-    for r in rows.iter().filter(|r| !r.get("size").is_empty()) {
-        let k = (
-            r.get("point.model").to_string(),
-            r.get("rate_hz").to_string(),
-            r.get("budget_us").to_string(),
-        );
+    let sized: Vec<&Row> = rows.iter().filter(|r| !r.get("size").is_empty()).collect();
+    let mut keys: Vec<String> = Vec::new();
+    for r in &sized {
+        let k = holding_key(r);
         if !keys.contains(&k) {
             keys.push(k);
         }
     }
     keys.into_iter()
-        .map(|(m, rate, b)| {
-            // Every repeat of a size must hold.
-            let mut sizes: Vec<u32> = rows
+        .map(|k| {
+            let of: Vec<&Row> = sized
                 .iter()
-                .filter(|r| {
-                    r.get("point.model") == m && r.get("rate_hz") == rate && r.get("budget_us") == b
-                })
+                .copied()
+                .filter(|r| holding_key(r) == k)
+                .collect();
+            let mut sizes: Vec<u32> = of
+                .iter()
                 .filter_map(|r| r.get("size").parse().ok())
                 .collect();
             sizes.sort_unstable();
             sizes.dedup();
             let holds = |n: u32| {
-                let runs: Vec<&Row> = rows
-                    .iter()
-                    .filter(|r| {
-                        r.get("point.model") == m
-                            && r.get("rate_hz") == rate
-                            && r.get("budget_us") == b
-                            && r.get("size") == n.to_string()
-                    })
-                    .collect();
-                let held = runs.iter().all(|r| ok(r));
-                let ticks = runs
-                    .iter()
-                    .filter_map(|r| r.num("ticks"))
-                    .fold(f64::INFINITY, f64::min);
-                let ticks = if ticks.is_finite() { ticks as u64 } else { 0 };
-                (held && !runs.is_empty(), ticks)
+                of.iter()
+                    .filter(|r| r.get("size") == n.to_string())
+                    .all(|r| ok(r))
             };
-            let best = sizes
-                .iter()
-                .rev()
-                .find(|&&n| holds(n).0)
-                .map(|&n| (n, holds(n).1));
-            (m, rate, b, best)
+            let best = sizes.iter().rev().copied().find(|&n| holds(n));
+            (k, best)
         })
         .collect()
 }
@@ -362,7 +365,7 @@ pub fn summary(name: &str, description: &str, rows: &[Row], pngs: &[String]) -> 
     let phases = phase_table(rows);
     if !phases.is_empty() {
         s += "\n## ns per element and model step, by phase\n\n";
-        s += "Each phase's mean µs per tick / (mean elements × mean substeps), averaged over repeats (the paper's Table 1).\n\n";
+        s += "Each phase's mean µs per tick / (elements, the mean of start and end, × mean substeps), averaged over the runs of each volume, model and trajectory (the paper's Table 1).\n\n";
         s += "| volume, model, trajectory | runs | (a) elastic | (b) reconstruction | (c) summation | (d) update | (e) collision | total |\n|---|---|---|---|---|---|---|---|\n";
         for (k, n, v) in &phases {
             s += &format!(
@@ -381,12 +384,10 @@ pub fn summary(name: &str, description: &str, rows: &[Row], pngs: &[String]) -> 
     if !largest.is_empty() {
         s += "\n## The largest volume that holds the rate\n\n";
         s += "The largest generated size (voxels across) with zero deadline misses in every repeat, and with every repeat's 99th-percentile tick within the budget.\n\n";
-        s += "| model | rate Hz | budget µs | zero misses | p99 within budget |\n|---|---|---|---|---|\n";
-        let size = |b: &Option<(u32, u64)>| {
-            b.map_or("none of those run".to_string(), |(n, _)| n.to_string())
-        };
-        for ((m, rate, b, best), (_, _, _, q)) in largest.iter().zip(&p99) {
-            s += &format!("| {m} | {rate} | {b} | {} | {} |\n", size(best), size(q));
+        s += "| model, volume, level, trajectory, rate, budget | zero misses | p99 within budget |\n|---|---|---|\n";
+        let size = |b: &Option<u32>| b.map_or("none held".to_string(), |n| n.to_string());
+        for ((k, best), (_, q)) in largest.iter().zip(&p99) {
+            s += &format!("| {k} | {} | {} |\n", size(best), size(q));
         }
     }
     if !pngs.is_empty() {
@@ -396,4 +397,78 @@ pub fn summary(name: &str, description: &str, rows: &[Row], pngs: &[String]) -> 
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(size: u32, model: &str, misses: u64, p99: f64) -> Row {
+        let c = |k: &str, v: String| (k.to_string(), v);
+        Row {
+            cols: vec![
+                c("volume", format!("sphere-{size}")),
+                c("size", size.to_string()),
+                c("point.model", model.into()),
+                c("point.max_level", String::new()),
+                c("point.trajectory", "cut.ron".into()),
+                c("rate_hz", "1000.0".into()),
+                c("budget_us", "800.0".into()),
+                c("deadline_misses", misses.to_string()),
+                c("tick_us.p99", p99.to_string()),
+                c("elements_start", "100".into()),
+                c("elements_end", "300".into()),
+                c("substeps_mean", "2.0".into()),
+                c("phases_us.elastic", "4.0".into()),
+            ],
+        }
+    }
+
+    #[test]
+    fn the_largest_size_needs_every_repeat_and_ignores_smaller_ones() {
+        let rows = vec![
+            row(16, "grm", 3, 300.0),
+            row(32, "grm", 0, 500.0),
+            row(48, "grm", 0, 700.0),
+            row(48, "grm", 1, 900.0), // a repeat that missed
+            row(16, "voxel", 0, 400.0),
+            row(32, "voxel", 9, 1200.0),
+        ];
+        let l = largest_holding(&rows);
+        assert_eq!(
+            l,
+            vec![
+                ("grm sphere cut 1000.0 Hz 800.0 µs".to_string(), Some(32)),
+                ("voxel sphere cut 1000.0 Hz 800.0 µs".to_string(), Some(16)),
+            ]
+        );
+        // By p99: 48's second repeat is over 800 µs.
+        let q = largest_p99_within(&rows);
+        assert_eq!((q[0].1, q[1].1), (Some(32), Some(16)));
+        assert_eq!(largest_holding(&rows[..1])[0].1, None);
+    }
+
+    #[test]
+    fn phase_ns_is_per_element_and_step() {
+        // 4 µs a tick over 200 elements (the mean of 100 and 300) and 2
+        // steps: 10 ns.
+        let r = row(16, "grm", 0, 1.0);
+        assert!((phase_ns(&r, "elastic") - 10.0).abs() < 1e-9);
+        assert_eq!(phase_ns(&r, "update"), 0.0);
+    }
+
+    #[test]
+    fn rows_survive_the_csv_with_commas_and_quotes() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("r.csv");
+        let mut r = row(16, "grm", 0, 1.0);
+        r.cols.push(("point".into(), "0".into()));
+        r.cols.push(("cdf_us".into(), "1.0;2.0".into()));
+        r.cols
+            .push(("scheduling.summary".into(), "a, \"b\"; c".into()));
+        write(&p, std::slice::from_ref(&r)).unwrap();
+        assert_eq!(read(&p).unwrap(), vec![r]);
+        write(&p, &[]).unwrap();
+        assert!(read(&p).unwrap().is_empty());
+    }
 }
