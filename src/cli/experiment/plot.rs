@@ -55,6 +55,21 @@ fn png(svg: &str, path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A chart's legend, in the one style every plot uses.
+fn legend<'a, CT: plotters::coord::CoordTranslate>(
+    ch: &mut ChartContext<'a, SVGBackend<'a>, CT>,
+    at: SeriesLabelPosition,
+    font: u32,
+) -> anyhow::Result<()> {
+    ch.configure_series_labels()
+        .position(at)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", font))
+        .draw()
+        .map_err(err)
+}
+
 /// The label of a bar's segment.
 fn segment_label(x: &SegmentValue<u32>, labels: &[String]) -> String {
     match x {
@@ -191,13 +206,7 @@ fn latency_cdf(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<boo
                 PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
             });
         }
-        ch.configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(err)?;
+        legend(&mut ch, SeriesLabelPosition::UpperLeft, 12)?;
     }
     root.present().map_err(err)?;
     drop(panels);
@@ -268,13 +277,7 @@ fn miss_rate(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool>
         ch.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
             .map_err(err)?;
     }
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(err)?;
+    legend(&mut ch, SeriesLabelPosition::UpperRight, 13)?;
     root.present().map_err(err)?;
     drop(ch);
     drop(root);
@@ -341,13 +344,7 @@ fn phases(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<bool> {
         .label(*label)
         .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], c.filled()));
     }
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(err)?;
+    legend(&mut ch, SeriesLabelPosition::UpperRight, 13)?;
     root.present().map_err(err)?;
     drop(ch);
     drop(root);
@@ -418,13 +415,7 @@ fn elements_vs_n(name: &str, rows: &[Row], svg: &mut String) -> anyhow::Result<b
         ch.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
             .map_err(err)?;
     }
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(err)?;
+    legend(&mut ch, SeriesLabelPosition::UpperLeft, 13)?;
     root.present().map_err(err)?;
     drop(ch);
     drop(root);
