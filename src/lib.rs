@@ -41,4 +41,5 @@ pub mod ipc;
 pub mod layout;
 pub mod model;
 pub mod rt;
+pub mod sum;
 pub mod volume;

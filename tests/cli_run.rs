@@ -86,6 +86,7 @@ fn the_report_has_exactly_the_documented_keys() {
         "scheduling",
         "costs_measured",
         "ipc",
+        "invariants",
     ];
     expected.sort_unstable();
     assert_eq!(keys(&v), expected);
@@ -120,6 +121,8 @@ fn the_report_has_exactly_the_documented_keys() {
     assert_eq!(v["rate_hz"], 1000.0);
     assert_eq!(v["budget_us"], 800.0);
     assert_eq!(v["state_hash"].as_str().unwrap().len(), 16);
+    assert_eq!(keys(&v["invariants"]), ["check", "failed", "hold"]);
+    assert_eq!(v["invariants"]["hold"], true);
     let q = &v["tick_us"];
     let order = ["p50", "p90", "p99", "p999", "max"].map(|k| q[k].as_f64().unwrap());
     assert!(order.windows(2).all(|w| w[0] <= w[1]), "{q}");

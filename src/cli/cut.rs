@@ -71,6 +71,11 @@ struct Report {
     reconstruction_us_max: f64,
     step_us_mean: f64,
     invariants_hold: bool,
+    /// The names of the invariants that fail (the last two count only once
+    /// the queue has drained).
+    failed_invariants: Vec<&'static str>,
+    /// Every invariant's result, and the mass error.
+    invariants: grm::cut::Check,
     mass_error: f64,
 }
 
@@ -197,6 +202,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         } else {
             check.always()
         },
+        failed_invariants: check.failed(cutter.queue_len() == 0),
+        invariants: check,
         mass_error: check.mass_error,
     };
     if args.json {
@@ -243,7 +250,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         println!(
             "capacity events {}; invariants {}; mass error {:.2e}",
             r.capacity_events,
-            if r.invariants_hold { "hold" } else { "FAIL" },
+            if r.invariants_hold {
+                "hold".to_string()
+            } else {
+                format!("FAIL: {}", r.failed_invariants.join(", "))
+            },
             r.mass_error
         );
     }

@@ -35,7 +35,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let t = Instant::now();
     let invariants = layout::validate(&layout, &scene.grid, &opts.densities);
     let check_ms = t.elapsed().as_secs_f64() * 1e3;
-    let summary = Summary::new(&layout, build_ms, invariants);
+    let summary = Summary::new(&layout, build_ms, invariants).with_mass_error(layout::mass_error(
+        &layout,
+        &scene.grid,
+        &opts.densities,
+    ));
 
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -143,5 +147,12 @@ fn print_text(scene: &Scene, layout: &layout::Layout, s: &Summary, check_ms: f64
     println!("invariants");
     for (name, ok) in s.invariants.named() {
         println!("  {name:<15} {}", if ok { "ok" } else { "FAILED" });
+    }
+    println!(
+        "  mass error {:.2e} (tolerance {:.2e})",
+        s.mass_error, s.mass_tolerance
+    );
+    if !s.failed_invariants.is_empty() {
+        println!("invariants FAILED: {}", s.failed_invariants.join(", "));
     }
 }

@@ -7,7 +7,7 @@
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -57,12 +57,6 @@ struct Summary {
     tick_us_max: f64,
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::Relaxed);
-}
-
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (_, opts) = args.client.resolve()?;
     let node = ipc::node(&opts, "grm-log")?;
@@ -75,11 +69,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot create {}", args.csv.display()))?;
     let mut w = BufWriter::new(f);
     writeln!(w, "run,{}", TickRecord::CSV_HEADER)?;
-    // SAFETY: the handler only stores to an atomic.
-    unsafe {
-        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
-        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
-    }
+    let stop = super::output::stop_on_signals()?;
     eprintln!("log: {}/stats → {}", opts.prefix, args.csv.display());
     let t0 = Instant::now();
     let mut last_record = None::<Instant>;
@@ -122,7 +112,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         if got {
             last_record = Some(Instant::now());
         }
-        let done = STOP.load(Ordering::Relaxed)
+        let done = stop.load(Ordering::Relaxed)
             || args
                 .seconds
                 .is_some_and(|s| t0.elapsed().as_secs_f64() >= s)

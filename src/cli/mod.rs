@@ -1,5 +1,9 @@
 //! Subcommands of the `grm` binary.
 
+// First, so that its `say!` is in scope in the others.
+#[macro_use]
+mod output;
+
 mod bench;
 mod cut;
 mod experiment;
@@ -92,6 +96,9 @@ impl ClientArgs {
 pub const EXIT_INVARIANT: u8 = 1;
 /// Exit status for a bad scene or bad arguments.
 pub const EXIT_USAGE: u8 = 2;
+/// Exit status when stdout could not be written (other than a reader
+/// that closed it): the command's files were written first.
+pub const EXIT_STDOUT: u8 = 3;
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -105,11 +112,23 @@ pub fn main() -> ExitCode {
         Command::Log(args) => log::run(args),
         Command::Experiment(args) => experiment::run(args),
     };
-    match result {
+    let code = match result {
         Ok(code) => code,
         Err(e) => {
             eprintln!("grm: {e:#}");
             ExitCode::from(EXIT_USAGE)
+        }
+    };
+    match output::stdout_error() {
+        // A reader that stopped reading (`| head`) wanted no more.
+        None | Some(std::io::ErrorKind::BrokenPipe) => code,
+        Some(kind) => {
+            eprintln!("grm: could not write to stdout: {kind}");
+            if code == ExitCode::SUCCESS {
+                ExitCode::from(EXIT_STDOUT)
+            } else {
+                code
+            }
         }
     }
 }

@@ -17,6 +17,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let report_out = args
+        .report
+        .as_deref()
+        .map(|p| super::output::OutFile::prepare(p, "the report"))
+        .transpose()?;
     let rec = record::read(&args.file)?;
     let (mut scene, _) = super::run::scene_and_trajectory(rec.header.scene.as_deref(), None)?;
     scene.realtime.rate_hz = rec.header.rate_hz;
@@ -33,10 +38,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     )?;
     sim.set_shape(rec.header.shape);
     let (_sim, report) = rt::replay(sim, &rec)?;
-    super::run::print_summary(&report);
-    if let Some(path) = &args.report {
-        super::run::write_report(path, &report)?;
+    if let Some(out) = report_out {
+        super::run::write_report(out, &report)?;
     }
+    super::run::print_summary(&report);
     match rec.end {
         Some((ticks, hash, _)) => {
             let same = report.state_hash == format!("{hash:016x}") && report.ticks == ticks;

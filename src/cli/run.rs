@@ -5,11 +5,12 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use grm::config::{self, trajectory};
 use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions, record};
+
+use super::output::{self, OutFile};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -85,12 +86,6 @@ pub struct Args {
     no_rt: bool,
 }
 
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_sigint(_: libc::c_int) {
-    INTERRUPTED.store(true, Ordering::Relaxed);
-}
-
 /// The scene and the trajectory of a run: as given, or the demo.
 pub fn scene_and_trajectory(
     scene: Option<&str>,
@@ -156,6 +151,22 @@ pub fn parse_substeps(s: &str) -> anyhow::Result<(u32, u32)> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // Every file the run writes is checked before anything is built, and
+    // a stop signal from here on ends the run cleanly.
+    let report_out = args
+        .report
+        .as_deref()
+        .map(|p| OutFile::prepare(p, "the report"))
+        .transpose()?;
+    let stats_out = args
+        .stats
+        .as_deref()
+        .map(|p| OutFile::prepare(p, "the stats"))
+        .transpose()?;
+    if let Some(p) = &args.record {
+        output::check_creatable(p, "the recording")?;
+    }
+    let stop = output::stop_on_signals()?;
     let (mut scene, mut traj) =
         scene_and_trajectory(args.scene.as_deref(), args.trajectory.as_deref())?;
     let ipc_on = args.ipc || args.ipc_prefix.is_some();
@@ -249,8 +260,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         None => None,
     };
-    // SAFETY: the handler only stores to an atomic.
-    unsafe { libc::signal(libc::SIGINT, on_sigint as *const () as libc::sighandler_t) };
     let (sim, report) = rt::run(
         sim,
         controls,
@@ -270,8 +279,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 topology_chunk: args.topology_chunk,
             }),
         },
-        Some(&INTERRUPTED),
+        Some(stop),
     )?;
+    // Files first: a closed stdout must not cost them.
     if let Some(r) = recorder {
         let n = r.finish()?;
         eprintln!(
@@ -279,40 +289,62 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.record.as_ref().unwrap().display()
         );
     }
-    print_summary(&report);
-    if let Some(path) = &args.report {
-        write_report(path, &report)?;
+    if let Some(out) = report_out {
+        write_report(out, &report)?;
     }
-    if let Some(path) = &args.stats {
-        let mut out = String::from(grm::rt::stats::TickRecord::CSV_HEADER);
-        out.push('\n');
+    if let Some(out) = stats_out {
+        let mut csv = String::from(grm::rt::stats::TickRecord::CSV_HEADER);
+        csv.push('\n');
         for r in sim.stats().iter() {
-            out.push_str(&r.csv_row());
-            out.push('\n');
+            csv.push_str(&r.csv_row());
+            csv.push('\n');
         }
-        std::fs::write(path, out)
-            .with_context(|| format!("cannot write the stats {}", path.display()))?;
-        eprintln!(
-            "run: {} tick records written to {}",
-            sim.stats().len(),
-            path.display()
-        );
+        let path = out.path().display().to_string();
+        out.write(csv.as_bytes())?;
+        eprintln!("run: {} tick records written to {path}", sim.stats().len());
     }
-    Ok(ExitCode::SUCCESS)
+    print_summary(&report);
+    Ok(invariants_exit(&report))
+}
+
+/// Success, or [`super::EXIT_INVARIANT`] (said on stderr) when the
+/// invariants checked after the run fail.
+pub fn invariants_exit(r: &rt::Report) -> ExitCode {
+    match &r.invariants {
+        Some(inv) if !inv.hold => {
+            eprintln!(
+                "grm: invariants FAIL after the run: {} (mass error {:.2e})",
+                inv.failed.join(", "),
+                inv.check.mass_error
+            );
+            ExitCode::from(super::EXIT_INVARIANT)
+        }
+        _ => ExitCode::SUCCESS,
+    }
 }
 
 pub fn print_summary(r: &rt::Report) {
-    println!(
+    say!(
         "{} ticks in {:.2} s ({} clock, {} model): {} deadline misses (budget {:.0} µs), {} periods skipped",
-        r.ticks, r.seconds, r.clock, r.model, r.deadline_misses, r.budget_us, r.skipped_periods
+        r.ticks,
+        r.seconds,
+        r.clock,
+        r.model,
+        r.deadline_misses,
+        r.budget_us,
+        r.skipped_periods
     );
     let t = &r.tick_us;
-    println!(
+    say!(
         "tick µs: p50 {:.1}, p90 {:.1}, p99 {:.1}, p99.9 {:.1}, max {:.1}",
-        t.p50, t.p90, t.p99, t.p999, t.max
+        t.p50,
+        t.p90,
+        t.p99,
+        t.p999,
+        t.max
     );
     let p = &r.phases_us;
-    println!(
+    say!(
         "mean µs per tick: input {:.1}, (a) elastic {:.1}, (b) reconstruction {:.1}, (c) summation {:.1}, \
          (d) update {:.1}, (e) collision {:.1}, publish {:.1}; substeps {}..{}",
         p.input,
@@ -325,7 +357,7 @@ pub fn print_summary(r: &rt::Report) {
         r.substeps_min,
         r.substeps_max
     );
-    println!(
+    say!(
         "elements {} → {}, vertices {} → {}; {} separations, {} splits, {} reconstruction ops, queue {} at the end",
         r.elements_start,
         r.elements_end,
@@ -336,13 +368,21 @@ pub fn print_summary(r: &rt::Report) {
         r.reconstruction_ops,
         r.queue_end
     );
-    println!("state hash {}", r.state_hash);
+    say!("state hash {}", r.state_hash);
+    if let Some(inv) = &r.invariants {
+        if inv.hold {
+            say!("invariants hold (mass error {:.2e})", inv.check.mass_error);
+        } else {
+            say!("invariants FAIL: {}", inv.failed.join(", "));
+        }
+    }
 }
 
-pub fn write_report(path: &std::path::Path, r: &rt::Report) -> anyhow::Result<()> {
-    let json = serde_json::to_string_pretty(r)?;
-    std::fs::write(path, json + "\n")
-        .with_context(|| format!("cannot write the report {}", path.display()))?;
-    eprintln!("run: report written to {}", path.display());
+/// Writes the report (JSON) whole, through its temporary file.
+pub fn write_report(out: OutFile, r: &rt::Report) -> anyhow::Result<()> {
+    let json = serde_json::to_string_pretty(r)? + "\n";
+    let path = out.path().display().to_string();
+    out.write(json.as_bytes())?;
+    eprintln!("run: report written to {path}");
     Ok(())
 }

@@ -4,12 +4,17 @@
 use super::Cutter;
 use crate::model::{Model, State};
 
-/// Relative error allowed in the total mass: vertex masses are single
-/// precision, each the sum of its elements' shares.
+/// Relative error allowed in the total mass. Vertex masses are single
+/// precision (each rounding costs up to 2⁻²⁴ ≈ 6·10⁻⁸ of the mass), and a
+/// vertex's mass is rebuilt from its elements' single-precision shares at
+/// every split and reconstruction that touches it; 10⁻⁵ allows about 160
+/// such roundings per vertex. The total is a compensated sum
+/// ([`crate::sum::compensated`]), so the grid's size adds nothing to it.
 pub const MASS_TOLERANCE: f64 = 1e-5;
 
-/// What [`Cutter::check`] found.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What [`Cutter::check`] found (serialised with these field names, as
+/// `grm cut --json` and `grm run`'s report show it).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Check {
     /// Every tissue voxel is held by an element, and the LUT finds it.
     pub coverage: bool,
@@ -43,6 +48,34 @@ impl Check {
     /// All of them, for a drained queue.
     pub fn all(&self) -> bool {
         self.always() && self.exposed_level0 && self.gradation
+    }
+
+    /// `(name, holds)` for each invariant, named as its field; the last
+    /// two only where `drained` (they hold once the queue is empty).
+    pub fn named(&self, drained: bool) -> impl Iterator<Item = (&'static str, bool)> {
+        let always = [
+            ("coverage", self.coverage),
+            ("no_overlap", self.no_overlap),
+            ("mass", self.mass),
+            ("finite", self.finite),
+            ("lanes", self.lanes),
+            ("sharing", self.sharing),
+        ];
+        let drained_only = [
+            ("exposed_level0", self.exposed_level0),
+            ("gradation", self.gradation),
+        ];
+        always
+            .into_iter()
+            .chain(drained_only.into_iter().filter(move |_| drained))
+    }
+
+    /// The names of the invariants that fail (see [`Check::named`]).
+    pub fn failed(&self, drained: bool) -> Vec<&'static str> {
+        self.named(drained)
+            .filter(|&(_, ok)| !ok)
+            .map(|(n, _)| n)
+            .collect()
     }
 }
 
@@ -96,7 +129,7 @@ impl Cutter {
         }
 
         let nv = model.vertex_count();
-        let total: f64 = (0..nv).map(|v| model.vertex_mass(v) as f64).sum();
+        let total = crate::sum::compensated((0..nv).map(|v| model.vertex_mass(v) as f64));
         let mass_error = (total - self.total_mass).abs() / self.total_mass;
         let finite =
             (0..nv).all(|v| (0..3).all(|c| state.u[c][v].is_finite() && state.v[c][v].is_finite()));

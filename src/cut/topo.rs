@@ -131,7 +131,7 @@ pub(super) fn build(
     block.extend((0..ne as u32).map(|e| layout.block(e)));
     let mut mass = Vec::with_capacity(ecap);
     mass.extend((0..ne as u32).map(|e| layout.element_mass(e)));
-    let total_mass = mass.iter().sum();
+    let total_mass = crate::sum::compensated(mass.iter().copied());
     let mut alive = Vec::with_capacity(ecap);
     alive.resize(ne, true);
 

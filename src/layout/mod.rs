@@ -28,7 +28,7 @@ pub use build::{BuildOptions, build, build_voxel_model};
 pub(crate) use corners::corner_bits as corner_bits_of;
 pub use lut::Lut;
 pub use summary::{Summary, VerticesPerElement};
-pub use validate::{Invariants, validate};
+pub use validate::{Invariants, mass_error, mass_tolerance, validate};
 
 /// Index of an element in a [`Layout`].
 pub type ElementId = u32;

@@ -34,6 +34,13 @@ pub struct Summary {
     pub build_ms: f64,
     /// Each invariant's result.
     pub invariants: Invariants,
+    /// The names of the invariants that fail, in the order of
+    /// `invariants` (empty when all hold).
+    pub failed_invariants: Vec<&'static str>,
+    /// Relative error of the total vertex mass, and the tolerance the
+    /// mass invariant allows it ([`super::mass_tolerance`]).
+    pub mass_error: f64,
+    pub mass_tolerance: f64,
 }
 
 impl Summary {
@@ -72,6 +79,15 @@ impl Summary {
             },
             build_ms,
             invariants,
+            failed_invariants: invariants.failed().collect(),
+            mass_error: 0.0,
+            mass_tolerance: super::mass_tolerance(layout),
         }
+    }
+
+    /// The same, with the mass error measured against the grid.
+    pub fn with_mass_error(mut self, error: f64) -> Self {
+        self.mass_error = error;
+        self
     }
 }

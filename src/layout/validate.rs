@@ -21,8 +21,8 @@ pub struct Invariants {
     /// No vertex lies on an element's closed boundary without being in its
     /// vertex list, and every listed vertex lies on that boundary.
     pub conformity: bool,
-    /// The vertex masses sum to density × tissue volume (relative error
-    /// at most 1e-9).
+    /// The vertex masses sum to density × tissue volume, within the
+    /// rounding their arithmetic allows ([`mass_tolerance`]).
     pub mass: bool,
     /// Every tissue voxel's material is its element's.
     pub materials: bool,
@@ -49,6 +49,14 @@ impl Invariants {
             ("mass", self.mass),
             ("materials", self.materials),
         ]
+    }
+
+    /// The names of the invariants that fail, in the documented order.
+    pub fn failed(&self) -> impl Iterator<Item = &'static str> {
+        self.named()
+            .into_iter()
+            .filter(|&(_, ok)| !ok)
+            .map(|(n, _)| n)
     }
 }
 
@@ -260,20 +268,51 @@ fn for_each_boundary_point(layout: &Layout, e: ElementId, mut f: impl FnMut([u32
     }
 }
 
-fn mass(layout: &Layout, grid: &VoxelGrid, densities: &[f64]) -> bool {
+/// Relative tolerance of the mass invariant for `layout`, from the
+/// arithmetic that made its masses:
+/// - an element's mass is added up row run by row run, at most two runs
+///   per row of its block: `2·4^L` additions for the deepest level `L`
+///   present, each rounding by at most ε;
+/// - a vertex's mass is its elements' shares (a division each, and at
+///   most 8 elements meet at a lattice point);
+/// - both totals are compensated sums ([`crate::sum::compensated`]), the
+///   expected one over per-material voxel counts.
+///
+/// Relative errors of positive terms do not grow when they are added, so
+/// the bound holds for any number of voxels.
+pub fn mass_tolerance(layout: &Layout) -> f64 {
+    let deepest = layout.level.iter().copied().max().unwrap_or(0) as i32;
+    let element = 2.0 * 4f64.powi(deepest) + 1.0;
+    let vertex = 1.0 + 8.0;
+    (element + vertex) * f64::EPSILON + 2.0 * crate::sum::COMPENSATED_REL_ERROR
+}
+
+/// Relative error of the layout's total vertex mass against density ×
+/// tissue volume.
+pub fn mass_error(layout: &Layout, grid: &VoxelGrid, densities: &[f64]) -> f64 {
     let vol = grid.voxel_size().powi(3);
-    let expected: f64 = grid
-        .cells()
-        .iter()
-        .filter(|&&c| c != crate::volume::EMPTY)
-        .map(|&c| densities[(c - 1) as usize] * vol)
-        .sum();
-    let got: f64 = layout.vertex_mass.iter().sum();
-    if expected == 0.0 {
-        got == 0.0
-    } else {
-        ((got - expected) / expected).abs() <= 1e-9
+    let mut count = vec![0u64; densities.len()];
+    for &c in grid.cells() {
+        if c != crate::volume::EMPTY {
+            count[(c - 1) as usize] += 1;
+        }
     }
+    let expected = crate::sum::compensated(
+        count
+            .iter()
+            .zip(densities)
+            .map(|(&n, &d)| n as f64 * d * vol),
+    );
+    let got = crate::sum::compensated(layout.vertex_mass.iter().copied());
+    if expected == 0.0 {
+        if got == 0.0 { 0.0 } else { f64::INFINITY }
+    } else {
+        ((got - expected) / expected).abs()
+    }
+}
+
+fn mass(layout: &Layout, grid: &VoxelGrid, densities: &[f64]) -> bool {
+    mass_error(layout, grid, densities) <= mass_tolerance(layout)
 }
 
 #[cfg(test)]

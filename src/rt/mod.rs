@@ -57,7 +57,7 @@ pub mod stats;
 
 pub use input::{COMMAND_CAPACITY, Command, Controls, Inputs, POSE_CAPACITY, Pose, channels};
 pub use params::{Costs, RtParams};
-pub use report::{Report, Scheduling};
+pub use report::{InvariantsReport, Report, Scheduling};
 pub use run::{FIFO_PRIORITY, RunOptions, apply_scheduling, cpu_count, pin_to_cpus, replay, run};
 pub use sim::{Progress, RING_TICKS, RunClock, Sim, SimOptions};
 

@@ -65,6 +65,19 @@ pub struct CostsMeasured {
     pub input_ns: f64,
 }
 
+/// The cut model's invariants ([`crate::cut::Check`]), checked from scratch
+/// after the run, off the loop's thread.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct InvariantsReport {
+    /// Every invariant that applies holds (the last two of
+    /// [`crate::cut::Check::named`] apply once the queue has drained).
+    pub hold: bool,
+    /// The names of those that fail.
+    pub failed: Vec<&'static str>,
+    /// Each invariant's result, and the mass error.
+    pub check: crate::cut::Check,
+}
+
 /// The report of a run.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Report {
@@ -122,9 +135,24 @@ pub struct Report {
     pub costs_measured: CostsMeasured,
     /// What the shared-memory ports did (`null` without them).
     pub ipc: Option<crate::ipc::IpcCounts>,
+    /// The invariants at the end (`null` until [`Sim::invariants`] has
+    /// been asked: `rt::run` and `rt::replay` do, after the loop).
+    pub invariants: Option<InvariantsReport>,
 }
 
 impl Sim {
+    /// Checks every invariant of the cut model from scratch. It walks every
+    /// voxel and lattice point and allocates: never inside a tick.
+    pub fn invariants(&self) -> InvariantsReport {
+        let check = self.cutter.check(&self.model, &self.state);
+        let drained = self.cutter.queue_len() == 0;
+        InvariantsReport {
+            hold: if drained { check.all() } else { check.always() },
+            failed: check.failed(drained),
+            check,
+        }
+    }
+
     /// The report of the ticks so far.
     pub fn report(&self, scheduling: Scheduling) -> Report {
         let t = &self.totals;
@@ -196,6 +224,7 @@ impl Sim {
             state_hash: format!("{:016x}", self.state_hash()),
             scheduling,
             ipc: self.ipc_counts,
+            invariants: None,
             costs_measured: CostsMeasured {
                 elastic_ns: per(t.ns.elastic, t.work.elastic),
                 summation_ns: per(t.ns.summation, t.work.summation),

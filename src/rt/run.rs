@@ -280,7 +280,8 @@ pub fn run(
     if let Some(f) = feeder {
         let _ = f.join();
     }
-    let report = sim.report(sched);
+    let mut report = sim.report(sched);
+    report.invariants = Some(sim.invariants());
     Ok((sim, report))
 }
 
@@ -342,10 +343,11 @@ pub fn replay(mut sim: Sim, rec: &Recording) -> anyhow::Result<(Sim, Report)> {
     }
     // Commands consumed by the tick that stopped (a reset with the stop).
     sim.apply_commands(&commands);
-    let report = sim.report(Scheduling {
+    let mut report = sim.report(Scheduling {
         policy: "SCHED_OTHER".into(),
         summary: "scheduling: replay".into(),
         ..Scheduling::default()
     });
+    report.invariants = Some(sim.invariants());
     Ok((sim, report))
 }
