@@ -81,6 +81,7 @@ fn the_report_has_exactly_the_documented_keys() {
         "too_fast_poses",
         "parked",
         "commands",
+        "refused_commands",
         "record_dropped",
         "state_hash",
         "scheduling",
@@ -253,4 +254,39 @@ fn ctrl_c_stops_the_run_and_the_report_is_still_written() {
     let ticks = v["ticks"].as_u64().unwrap();
     assert!(ticks > 0 && ticks < 60_000, "stopped early: {ticks} ticks");
     assert_eq!(v["commands"], 1, "the stop command");
+}
+
+/// Issue 13: `grm cut` and `grm run` took a Blade with the scene's sphere
+/// tool and cut nothing; both refuse it at the trajectory's `mode`.
+#[test]
+fn a_blade_with_the_scene_s_sphere_is_refused_at_its_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = dir.path().join("blade.ron");
+    std::fs::write(
+        &t,
+        "Trajectory(\n    mode: Blade,\n    keyframes: [(t: 0.0, position: (8, 8, 20)), (t: 0.1, position: (8, 8, 10))],\n)\n",
+    )
+    .unwrap();
+    for cmd in [
+        &["cut", "configs/scenes/cube-32.ron", "--trajectory"][..],
+        &[
+            "run",
+            "configs/scenes/cube-32.ron",
+            "--clock",
+            "virtual",
+            "--trajectory",
+        ],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_grm"))
+            .args(cmd)
+            .arg(&t)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{cmd:?}: {err}");
+        assert!(
+            err.contains("blade.ron:2:5: `mode`: a Blade cuts along a capsule's axis"),
+            "{err}"
+        );
+    }
 }

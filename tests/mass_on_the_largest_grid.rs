@@ -20,6 +20,9 @@ fn the_mass_invariant_holds_on_the_largest_grid_accepted() {
     // The old plain sum was off by more than 1e-9 here; the compensated
     // one is far inside the derived tolerance, which stays far below any
     // real loss (a vertex of 2^26 would be 1.5e-8 of the mass).
-    assert!(err <= tol, "mass error {err:.3e} over its tolerance {tol:.3e}");
+    assert!(
+        err <= tol,
+        "mass error {err:.3e} over its tolerance {tol:.3e}"
+    );
     assert!(tol < 1e-11, "tolerance {tol:.3e}");
 }

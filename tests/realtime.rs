@@ -454,3 +454,16 @@ fn jumps_are_rejected_and_a_silent_tracker_parks_the_tool() {
     assert_eq!((r.too_fast_poses, r.parked), (1, 1));
     assert_eq!(sim.stats().last().unwrap().tool, 1);
 }
+
+/// Issue 13: a blade command for a sphere tool was taken and the tool cut
+/// nothing; it is refused and counted.
+#[test]
+fn a_blade_command_for_a_sphere_tool_is_refused() {
+    let s = scene("cube-32");
+    let (mut sim, c) = virtual_sim(&s, None);
+    assert!(!sim.shape().has_edge(), "the scene's tool is a sphere");
+    c.command(Command::Tool(Some(grm::cut::ToolMode::Push)));
+    c.command(Command::Tool(Some(grm::cut::ToolMode::Blade)));
+    let r = run(&mut sim, 3);
+    assert_eq!((r.commands, r.refused_commands), (2, 1));
+}

@@ -106,7 +106,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut runs = [make(&grm_layout)?, make(&voxel_layout)?];
     drop((grm_layout, voxel_layout));
     let tool = pressing_tool(&scene);
-    let scripted = traj.as_ref().map(|t| (t, t.tool.unwrap_or(scene.tool)));
+    let scripted = match &traj {
+        Some(t) => Some((t, t.tool_shape(scene.tool)?)),
+        None => None,
+    };
     let pinned = pin_to_last_cpu();
     if !args.json {
         let fill =

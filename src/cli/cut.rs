@@ -93,7 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut ws = Workspace::new(&model);
     let mut cutter = Cutter::new(&l, &model, &scene.materials, &scene.anchors, scene.cut);
     drop(l);
-    let shape = traj.tool.unwrap_or(scene.tool);
+    let shape = traj.tool_shape(scene.tool)?;
     let dt = scene.params.timestep;
     let ticks = (traj.duration() / dt).ceil() as u64 + 1;
     let elements_start = cutter.element_count();

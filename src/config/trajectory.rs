@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::check::{Ctx, P};
-use super::error::ConfigError;
+use super::error::{ConfigError, Location};
 use super::raw::{ToolShapeFile, Units};
 use crate::model::ToolShape;
 
@@ -63,6 +63,9 @@ pub struct Trajectory {
     pub tool: Option<ToolShape>,
     /// What the tool does.
     pub mode: crate::cut::ToolMode,
+    /// Where the file says the mode (its `mode` key, or the file's start
+    /// without one), for errors found against the scene.
+    mode_at: Location,
     times: Vec<f64>,
     positions: Vec<[f32; 3]>,
     orientations: Vec<[f32; 4]>,
@@ -86,10 +89,40 @@ impl Trajectory {
         Trajectory {
             tool,
             mode: self.mode,
+            mode_at: self.mode_at.clone(),
             times: self.times.clone(),
             positions: self.positions.iter().map(|p| p.map(|x| x * k)).collect(),
             orientations: self.orientations.clone(),
         }
+    }
+
+    /// The shape the tool runs with: the trajectory's own, or
+    /// `scene_tool` (the scene's). A `Blade` cuts along a capsule's axis:
+    /// with a sphere it would cut nothing, so it is refused, pointing at
+    /// the trajectory's `mode`.
+    pub fn tool_shape(&self, scene_tool: ToolShape) -> Result<ToolShape, ConfigError> {
+        let shape = self.tool.unwrap_or(scene_tool);
+        if self.mode == crate::cut::ToolMode::Blade && !shape.has_edge() {
+            return Err(ConfigError::Invalid {
+                at: self.mode_at.clone(),
+                path: "mode".into(),
+                message: format!(
+                    "a Blade cuts along a capsule's axis, and the tool is {} sphere: give {} a \
+                     Capsule tool (`tool: Capsule(radius: …, half_length: …)`)",
+                    if self.tool.is_some() {
+                        "this trajectory's"
+                    } else {
+                        "the scene's"
+                    },
+                    if self.tool.is_some() {
+                        "it"
+                    } else {
+                        "the scene or this trajectory"
+                    }
+                ),
+            });
+        }
+        Ok(shape)
     }
 
     /// Duration, s (the last keyframe's time).
@@ -217,25 +250,28 @@ pub fn parse(src: &str, file: &Path, voxel_size: f64) -> Result<Trajectory, Conf
             })
         }
     };
-    if matches!(f.mode, ToolModeFile::Blade)
-        && !matches!(tool, Some(ToolShape::Capsule { .. }) | None)
-    {
-        return Err(ctx.invalid(
-            &root.k("mode"),
-            "a Blade cuts along a capsule's axis: give the tool a Capsule shape",
-        ));
-    }
-    Ok(Trajectory {
+    let mode_at = match ctx.invalid(&root.k("mode"), "") {
+        ConfigError::Invalid { at, .. } => at,
+        _ => unreachable!("Ctx::invalid makes an Invalid"),
+    };
+    let traj = Trajectory {
         tool,
         mode: match f.mode {
             ToolModeFile::Push => crate::cut::ToolMode::Push,
             ToolModeFile::Blade => crate::cut::ToolMode::Blade,
             ToolModeFile::Grasp => crate::cut::ToolMode::Grasp,
         },
+        mode_at,
         times,
         positions,
         orientations,
-    })
+    };
+    // A trajectory with its own tool is checked now; one without, against
+    // the scene it runs in (`tool_shape`).
+    if let Some(own) = tool {
+        traj.tool_shape(own)?;
+    }
+    Ok(traj)
 }
 
 #[cfg(test)]
@@ -305,6 +341,30 @@ mod tests {
         let e = parse(&bad, Path::new("t.ron"), 0.001).unwrap_err();
         assert_eq!(e.path(), "keyframes[2].t");
         assert!(e.to_string().starts_with("t.ron:5:10: "), "{e}");
+    }
+
+    /// Issue 13: a Blade with the scene's sphere tool was accepted and cut
+    /// nothing; it is refused at the trajectory's `mode`.
+    #[test]
+    fn a_blade_needs_a_capsule_from_the_trajectory_or_the_scene() {
+        let blade = SRC.replace("Trajectory(", "Trajectory(\n    mode: Blade,");
+        let tr = parse(&blade, Path::new("t.ron"), 0.001).unwrap();
+        let ball = ToolShape::Sphere { radius: 0.004 };
+        let e = tr.tool_shape(ball).unwrap_err();
+        assert_eq!(e.path(), "mode");
+        assert!(e.to_string().starts_with("t.ron:2:5: "), "{e}");
+        assert!(e.to_string().contains("the scene's sphere"), "{e}");
+        let knife = ToolShape::Capsule {
+            radius: 0.0005,
+            half_length: 0.02,
+        };
+        assert_eq!(tr.tool_shape(knife).unwrap(), knife);
+        // Its own sphere is refused at once; pushing with a sphere is fine.
+        let own = blade.replace("mode: Blade,", "mode: Blade, tool: Sphere(radius: 4),");
+        let e = parse(&own, Path::new("t.ron"), 0.001).unwrap_err();
+        assert!(e.to_string().contains("this trajectory's sphere"), "{e}");
+        let push = parse(SRC, Path::new("t.ron"), 0.001).unwrap();
+        assert_eq!(push.tool_shape(ball).unwrap(), ball);
     }
 
     #[test]

@@ -12,6 +12,12 @@ pub enum ToolShape {
 }
 
 impl ToolShape {
+    /// True for a shape with an edge a blade cuts along (a capsule's
+    /// axis); a sphere has none.
+    pub fn has_edge(&self) -> bool {
+        matches!(self, ToolShape::Capsule { .. })
+    }
+
     /// Radius of the swept ball.
     pub fn radius(&self) -> f32 {
         match *self {

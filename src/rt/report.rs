@@ -126,6 +126,8 @@ pub struct Report {
     pub too_fast_poses: u64,
     pub parked: u64,
     pub commands: u64,
+    /// Commands refused: a blade for a tool with no edge (a sphere).
+    pub refused_commands: u64,
     /// Events the recorder could not take (a recording with any is not
     /// replayable).
     pub record_dropped: u64,
@@ -220,6 +222,7 @@ impl Sim {
             too_fast_poses: t.too_fast_poses,
             parked: t.parked,
             commands: t.commands,
+            refused_commands: t.refused_commands,
             record_dropped: t.record_dropped,
             state_hash: format!("{:016x}", self.state_hash()),
             scheduling,

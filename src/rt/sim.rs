@@ -163,6 +163,8 @@ pub(crate) struct Totals {
     pub too_fast_poses: u64,
     pub parked: u64,
     pub commands: u64,
+    /// Commands refused: a blade for a tool with no edge (a sphere).
+    pub refused_commands: u64,
     pub record_dropped: u64,
     pub max_queue: u32,
     pub end_ns: u64,
@@ -230,7 +232,10 @@ impl Sim {
         drop(l);
         let (controls, inputs) = channels();
         let traj = opts.trajectory;
-        let shape = traj.as_ref().and_then(|t| t.tool).unwrap_or(scene.tool);
+        let shape = match &traj {
+            Some(t) => t.tool_shape(scene.tool)?,
+            None => scene.tool,
+        };
         let mode = Some(traj.as_ref().map_or(ToolMode::Push, |t| t.mode));
         let clock = RunClock::new(opts.clock);
         let script = if clock.is_virtual() { traj } else { None };
@@ -360,6 +365,11 @@ impl Sim {
             Command::Pause => self.paused = true,
             Command::Resume => self.paused = false,
             Command::Reset => self.state.reset(),
+            // A blade cuts along a capsule's axis: a sphere would cut
+            // nothing, so the mode stays as it was.
+            Command::Tool(Some(ToolMode::Blade)) if !self.shape.has_edge() => {
+                self.totals.refused_commands += 1
+            }
             Command::Tool(m) => self.mode = m,
             Command::Stop => self.stopped = true,
         }
