@@ -18,11 +18,13 @@ pub struct Args {
     /// Print one JSON object (keys documented in docs/performance.md).
     #[arg(long)]
     json: bool,
-    /// Measured steps of each model (after 100 unmeasured ones).
+    /// Measured steps of each model (after 100 unmeasured ones), in
+    /// 1..=10000000.
     #[arg(long, default_value_t = 1000)]
     steps: u32,
     /// Steps of one model before the other takes its turn (1: strictly
-    /// alternating, each step starting on caches the other just used).
+    /// alternating, each step starting on caches the other just used), in
+    /// 1..=10000000.
     #[arg(long, default_value_t = 50)]
     block: u32,
     /// The cutting scenario: both models follow this trajectory (its
@@ -79,8 +81,11 @@ struct Report {
 const WARMUP: u32 = 100;
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    use grm::config::bounds;
+    bounds::flag("--steps", args.steps.into(), bounds::BENCH_STEPS)?;
+    bounds::flag("--block", args.block.into(), bounds::BENCH_STEPS)?;
     let scene = super::inspect::load(args.scene.as_deref())?;
-    let steps = args.steps.max(1);
+    let steps = args.steps;
     let opts = BuildOptions::from_scene(&scene);
     let grm_layout = layout::build(&scene.grid, &opts);
     let voxel_layout = layout::build_voxel_model(&scene.grid, &opts);

@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use grm::config::trajectory;
+use grm::config::{bounds, trajectory};
 use grm::cut::Cutter;
 use grm::layout::{self, BuildOptions};
 use grm::model::{Model, State, Tool, WallClock, Workspace};
@@ -21,11 +21,12 @@ pub struct Args {
     /// The tool's trajectory (RON; its `mode` says whether it cuts).
     #[arg(long)]
     trajectory: PathBuf,
-    /// Reconstruction operations per tick (default: the scene's
-    /// `cutting.budget_ops`).
+    /// Reconstruction operations per tick, in 1..=1000000 (default: the
+    /// scene's `cutting.budget_ops`).
     #[arg(long)]
     budget: Option<u32>,
-    /// Ticks allowed after the trajectory for the queue to drain.
+    /// Ticks allowed after the trajectory for the queue to drain, in
+    /// 0..=100000000.
     #[arg(long, default_value_t = 20_000)]
     drain_limit: u64,
     /// Print one JSON object (keys in docs/cutting.md).
@@ -75,12 +76,27 @@ struct Report {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // Counts that size memory or work are checked before anything is
+    // built.
+    let budget = args
+        .budget
+        .map(|b| bounds::flag("--budget", b.into(), bounds::BUDGET_OPS))
+        .transpose()?;
+    bounds::flag("--drain-limit", args.drain_limit, bounds::DRAIN_TICKS)?;
     let mut scene = super::inspect::load(args.scene.as_deref())?;
     let traj = trajectory::load(&args.trajectory, scene.grid.voxel_size())?;
-    if let Some(b) = args.budget {
-        anyhow::ensure!(b > 0, "--budget must be at least 1");
-        scene.cut.budget.ops = b;
+    if let Some(b) = budget {
+        scene.cut.budget.ops = b as u32;
     }
+    let dt = scene.params.timestep;
+    let ticks = (traj.duration() / dt).ceil() as u64 + 1;
+    anyhow::ensure!(
+        bounds::holds(bounds::RUN_TICKS, ticks),
+        "{}: the trajectory's {} s are {ticks} ticks of {dt} s; a run may have {}",
+        args.trajectory.display(),
+        traj.duration(),
+        bounds::said(bounds::RUN_TICKS)
+    );
     let opts = BuildOptions::from_scene(&scene);
     let l = layout::build(&scene.grid, &opts);
     let mut model = Model::new(&l, &scene.materials, scene.params)?;
@@ -89,8 +105,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut cutter = Cutter::new(&l, &model, &scene.materials, &scene.anchors, scene.cut);
     drop(l);
     let shape = traj.tool.unwrap_or(scene.tool);
-    let dt = scene.params.timestep;
-    let ticks = (traj.duration() / dt).ceil() as u64 + 1;
     let elements_start = cutter.element_count();
     let vertices_start = model.vertex_count();
     let mut clock = WallClock::default();

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
-use grm::config::{self, trajectory};
+use grm::config::{self, bounds, trajectory};
 use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions, record};
 
 #[derive(clap::Args)]
@@ -117,11 +117,7 @@ pub fn override_timing(
     budget_us: Option<f64>,
 ) -> anyhow::Result<()> {
     if let Some(hz) = rate {
-        anyhow::ensure!(
-            hz.is_finite() && hz > 0.0 && hz <= 100_000.0,
-            "--rate must be in (0, 100000] Hz, got {hz}"
-        );
-        scene.realtime.rate_hz = hz;
+        scene.realtime.rate_hz = bounds::flag_real("--rate (Hz)", hz, bounds::RATE_HZ)?;
     }
     if let Some(us) = budget_us {
         let period_us = 1e6 / scene.realtime.rate_hz;
@@ -134,18 +130,14 @@ pub fn override_timing(
     Ok(())
 }
 
-/// `N` or `MIN..MAX`, each in 1..=64.
+/// `N` or `MIN..MAX`, each in [`bounds::SUBSTEPS`].
 pub fn parse_substeps(s: &str) -> anyhow::Result<(u32, u32)> {
     let num = |x: &str| -> anyhow::Result<u32> {
         let n: u32 = x
             .trim()
             .parse()
             .with_context(|| format!("--substeps: `{x}` is not a whole number"))?;
-        anyhow::ensure!(
-            (1..=64).contains(&n),
-            "--substeps must be in 1..=64, got {n}"
-        );
-        Ok(n)
+        Ok(bounds::flag("--substeps", n.into(), bounds::SUBSTEPS)? as u32)
     };
     let (lo, hi) = match s.split_once("..") {
         Some((a, b)) => (num(a)?, num(b)?),
@@ -153,6 +145,27 @@ pub fn parse_substeps(s: &str) -> anyhow::Result<(u32, u32)> {
     };
     anyhow::ensure!(lo <= hi, "--substeps {s}: MIN is above MAX");
     Ok((lo, hi))
+}
+
+/// The counts that size memory or a run's work, before anything is built:
+/// the run's length in ticks (from `seconds` on the run's clock, which
+/// the trajectory's length gives by default) and the shared-memory flags.
+fn check_counts(args: &Args, seconds: Option<f64>, scene: &config::Scene) -> anyhow::Result<()> {
+    if let Some(s) = seconds {
+        let ticks = (s * scene.realtime.rate_hz).ceil();
+        anyhow::ensure!(
+            ticks <= bounds::RUN_TICKS.1 as f64,
+            "the run would be {ticks:e} ticks ({s} s at {} Hz); a run may have {}: \
+             give --ticks or --seconds",
+            scene.realtime.rate_hz,
+            bounds::said(bounds::RUN_TICKS)
+        );
+    }
+    let every = args.snapshot_every.into();
+    bounds::flag("--snapshot-every", every, bounds::SNAPSHOT_EVERY)?;
+    let chunk = args.topology_chunk.into();
+    bounds::flag("--topology-chunk", chunk, bounds::TOPOLOGY_CHUNK)?;
+    Ok(())
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -166,11 +179,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     override_timing(&mut scene, args.rate, args.budget_us)?;
     if let Some(x) = args.time_scale {
-        anyhow::ensure!(
-            x.is_finite() && x > 0.0 && x <= 1000.0,
-            "--time-scale must be in (0, 1000], got {x}"
-        );
-        scene.realtime.time_scale = x;
+        scene.realtime.time_scale = bounds::flag_real("--time-scale", x, bounds::TIME_SCALE)?;
     }
     if args.no_gravity {
         scene.params.gravity = [0.0; 3];
@@ -186,7 +195,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ClockKind::Real
     };
     let seconds = match (args.ticks, args.seconds) {
-        (Some(_), _) => None,
+        (Some(n), _) => {
+            bounds::flag("--ticks", n, bounds::RUN_TICKS)?;
+            None
+        }
         (None, Some(s)) => {
             anyhow::ensure!(
                 s.is_finite() && s > 0.0,
@@ -199,6 +211,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 .map_or(5.0, |t| t.duration() / scene.realtime.time_scale + 0.5),
         ),
     };
+    check_counts(&args, seconds, &scene)?;
     let t0 = std::time::Instant::now();
     let (mut sim, controls) = Sim::new(
         &scene,

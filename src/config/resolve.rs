@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::bounds;
 use super::check::{Ctx, P};
 use super::error::ConfigError;
 use super::raw::{
@@ -158,13 +159,13 @@ fn rt_params(
     let rate_hz = ctx.range(
         &p.k("rate_hz"),
         r.rate_hz.unwrap_or(1.0 / timestep),
-        (0.0, true, 100_000.0),
+        bounds::RATE_HZ,
         "the rate (Hz; without one, 1 / model.timestep)",
     )?;
     let time_scale = ctx.range(
         &p.k("time_scale"),
         r.time_scale,
-        (0.0, true, 1000.0),
+        bounds::TIME_SCALE,
         "the time scale",
     )?;
     let share = |key: &str, v: f64, what: &str| ctx.range(&p.k(key), v, (0.0, true, 1.0), what);
@@ -177,13 +178,13 @@ fn rt_params(
     let min_substeps = ctx.int(
         &p.k("min_substeps"),
         r.min_substeps,
-        (1, 64),
+        bounds::SUBSTEPS,
         "the fewest substeps",
     )? as u32;
     let max_substeps = ctx.int(
         &p.k("max_substeps"),
         r.max_substeps.unwrap_or(min_substeps as i64),
-        (min_substeps as i64, 64),
+        (min_substeps as i64, bounds::SUBSTEPS.1),
         "the most substeps (at least min_substeps)",
     )? as u32;
     let max_tool_speed = ctx.range(
@@ -244,7 +245,7 @@ fn cut_params(
     let ops = ctx.int(
         &p.k("budget_ops"),
         c.budget_ops,
-        (1, 1_000_000),
+        bounds::BUDGET_OPS,
         "the budget (operations)",
     )?;
     let sweep = ctx.int(

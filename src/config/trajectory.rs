@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use super::bounds;
 use super::check::{Ctx, P};
 use super::error::ConfigError;
 use super::raw::{ToolShapeFile, Units};
@@ -166,7 +167,12 @@ pub fn parse(src: &str, file: &Path, voxel_size: f64) -> Result<Trajectory, Conf
     let mut orientations = Vec::with_capacity(f.keyframes.len());
     for (i, k) in f.keyframes.iter().enumerate() {
         let p = keys.i(i);
-        let t = ctx.range(&p.k("t"), k.t, (0.0, false, 1e7), "the time (s)")?;
+        let t = ctx.range(
+            &p.k("t"),
+            k.t,
+            bounds::TRAJECTORY_SECONDS,
+            "the time (s; a trajectory lasts at most an hour)",
+        )?;
         if let Some(&last) = times.last()
             && t <= last
         {
@@ -305,6 +311,21 @@ mod tests {
         let e = parse(&bad, Path::new("t.ron"), 0.001).unwrap_err();
         assert_eq!(e.path(), "keyframes[2].t");
         assert!(e.to_string().starts_with("t.ron:5:10: "), "{e}");
+    }
+
+    /// Issue 13: a keyframe at 1e7 s was allowed, and a run of it stepped
+    /// 1e10 ticks; a trajectory now lasts at most an hour.
+    #[test]
+    fn issue_13_a_keyframe_past_an_hour_is_refused() {
+        let bad = SRC.replace("t: 3.0", "t: 1e7");
+        let e = parse(&bad, Path::new("t.ron"), 0.001).unwrap_err();
+        assert_eq!(e.path(), "keyframes[2].t");
+        assert!(e.to_string().contains("[0, 3600], got 10000000"), "{e}");
+        let hour = SRC.replace("t: 3.0", "t: 3600");
+        assert_eq!(
+            parse(&hour, Path::new("t.ron"), 0.001).unwrap().duration(),
+            3600.0
+        );
     }
 
     #[test]
