@@ -311,6 +311,7 @@ fn record_run(
         &path,
         &record::Header {
             scene: Some(format!("configs/scenes/{}.ron", s.name)),
+            scene_hash: Some(s.content_hash()),
             voxel_model: false,
             gravity: s.params.gravity,
             shape: sim.shape(),
@@ -361,7 +362,7 @@ fn replay(s: &Scene, path: &Path) -> Report {
     let (mut sim, _c) = virtual_sim(s, None);
     sim.set_shape(rec.header.shape);
     let (_sim, r) = rt::replay(sim, &rec).unwrap();
-    let (ticks, hash, dropped) = rec.end.unwrap();
+    let (ticks, hash, dropped) = rec.end;
     assert_eq!(dropped, 0);
     assert_eq!(ticks, r.ticks);
     assert_eq!(

@@ -1,16 +1,24 @@
-//! `grm replay FILE [--report FILE.json]`: steps the recorded scene
-//! through a recording's inputs and decisions, on the virtual clock, and
-//! checks the end state's hash against the recording's.
+//! `grm replay FILE [--scene SCENE] [--report FILE.json]`: steps the
+//! recorded scene through a recording's inputs and decisions, on the
+//! virtual clock, and checks the end state's hash against the
+//! recording's. The scene is found by the argument recorded (or
+//! `--scene`) and must have the content hash recorded.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::{Context, bail};
 use grm::rt::{self, ClockKind, Sim, SimOptions, record};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A recording made by `grm run --record`.
+    /// A recording made by `grm run --record` (checked line by line as the
+    /// live loop checks its inputs; one without an end line is refused).
     file: PathBuf,
+    /// The scene, when it is no longer where the recording names it (a
+    /// file moved, renamed): it must have the recorded content hash.
+    #[arg(long)]
+    scene: Option<String>,
     /// Write the report (JSON, as `grm run`'s) here.
     #[arg(long)]
     report: Option<PathBuf>,
@@ -18,7 +26,30 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let rec = record::read(&args.file)?;
-    let (mut scene, _) = super::run::scene_and_trajectory(rec.header.scene.as_deref(), None)?;
+    let spec = args.scene.as_deref().or(rec.header.scene.as_deref());
+    let (mut scene, _) = super::run::scene_and_trajectory(spec, None).with_context(|| {
+        match (&args.scene, &rec.header.scene) {
+            (None, Some(s)) => format!(
+                "the recorded scene `{s}` cannot be loaded (if it moved, give it with --scene)"
+            ),
+            _ => "the scene cannot be loaded".to_string(),
+        }
+    })?;
+    let now = scene.content_hash();
+    match rec.header.scene_hash {
+        Some(then) if then != now => bail!(
+            "{}: the scene changed since recording (hash {then:016x}, now {now:016x}): \
+             `{}` is not the scene this run stepped",
+            args.file.display(),
+            spec.unwrap_or("the embedded demo")
+        ),
+        Some(_) => {}
+        None => eprintln!(
+            "replay: {} is a version-1 recording, without the scene's hash: the scene's \
+             content is not checked",
+            args.file.display()
+        ),
+    }
     scene.realtime.rate_hz = rec.header.rate_hz;
     scene.realtime.time_scale = rec.header.time_scale;
     scene.params.gravity = rec.header.gravity;
@@ -37,25 +68,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(path) = &args.report {
         super::run::write_report(path, &report)?;
     }
-    match rec.end {
-        Some((ticks, hash, _)) => {
-            let same = report.state_hash == format!("{hash:016x}") && report.ticks == ticks;
-            if same {
-                println!("replay: {ticks} ticks, state hash {hash:016x} — the same as recorded");
-                Ok(ExitCode::SUCCESS)
-            } else {
-                println!(
-                    "replay: DIFFERS — recorded {ticks} ticks to {hash:016x}, replayed {} to {}",
-                    report.ticks, report.state_hash
-                );
-                Ok(ExitCode::from(super::EXIT_INVARIANT))
-            }
-        }
-        None => {
-            println!(
-                "replay: the recording has no end line (the run did not finish); nothing to compare"
-            );
-            Ok(ExitCode::SUCCESS)
-        }
+    let (ticks, hash, _) = rec.end;
+    if report.state_hash == format!("{hash:016x}") && report.ticks == ticks {
+        println!("replay: {ticks} ticks, state hash {hash:016x} — the same as recorded");
+        Ok(ExitCode::SUCCESS)
+    } else {
+        println!(
+            "replay: DIFFERS — recorded {ticks} ticks to {hash:016x}, replayed {} to {}",
+            report.ticks, report.state_hash
+        );
+        Ok(ExitCode::from(super::EXIT_INVARIANT))
     }
 }

@@ -171,6 +171,9 @@ fn check_counts(args: &Args, seconds: Option<f64>, scene: &config::Scene) -> any
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (mut scene, mut traj) =
         scene_and_trajectory(args.scene.as_deref(), args.trajectory.as_deref())?;
+    // The scene as loaded, before the overrides below (a recording names
+    // it by this).
+    let scene_hash = scene.content_hash();
     let ipc_on = args.ipc || args.ipc_prefix.is_some();
     if ipc_on && args.trajectory.is_none() {
         // With shared memory and no trajectory asked for, the tool is a
@@ -249,6 +252,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 path,
                 &record::Header {
                     scene: args.scene.clone(),
+                    scene_hash: Some(scene_hash),
                     voxel_model: args.voxel_model,
                     gravity: scene.params.gravity,
                     shape: sim.shape(),

@@ -43,6 +43,14 @@ pub const SNAPSHOT_EVERY: Ints = (0, 1_000_000);
 /// at most a whole grid's worth.
 pub const TOPOLOGY_CHUNK: Ints = (0, crate::volume::MAX_VOXELS as i64);
 
+/// Each axis of gravity, m/s² (`model.gravity`, a recording's `gravity`).
+pub const GRAVITY: Reals = (-1000.0, false, 1000.0);
+/// A tool's radius and half length, metres, as a recording gives them:
+/// the most a scene allows (1e7 voxels of at most 1 m; trajectory files
+/// keep theirs within 1 km).
+pub const TOOL_RADIUS_M: Reals = (0.0, true, 1e7);
+pub const TOOL_HALF_LENGTH_M: Reals = (0.0, false, 1e7);
+
 /// Whether `v` is in the whole-number range `r`.
 pub fn holds(r: Ints, v: u64) -> bool {
     i64::try_from(v).is_ok_and(|v| (r.0..=r.1).contains(&v))

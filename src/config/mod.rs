@@ -8,6 +8,7 @@
 pub mod bounds;
 mod check;
 mod error;
+mod hash;
 pub mod locate;
 pub mod raw;
 mod resolve;

@@ -547,7 +547,7 @@ fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, Config
 /// Allowed ranges of the model keys.
 pub const TIMESTEP: (f64, bool, f64) = (0.0, true, 0.1);
 pub const ALPHA: (f64, bool, f64) = (0.0, true, 1.0);
-pub const GRAVITY: (f64, bool, f64) = (-1000.0, false, 1000.0);
+pub use super::bounds::GRAVITY;
 
 fn model_params(ctx: &Ctx, p: &P, m: &ModelFile) -> Result<Params, ConfigError> {
     let mode = match m.mode {

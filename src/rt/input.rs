@@ -62,6 +62,21 @@ pub struct Pose {
     pub orientation: [f32; 4],
 }
 
+/// How far a pose's quaternion may be from unit length: its squared norm
+/// within this of 1.
+pub const UNIT_TOLERANCE: f32 = 1e-3;
+
+impl Pose {
+    /// Whether a pose is one the loop takes: every coordinate finite and
+    /// the rotation of unit length (within [`UNIT_TOLERANCE`]). The live
+    /// loop rejects others, and a recording that holds one is refused.
+    pub fn is_valid(position: &[f32; 3], orientation: &[f32; 4]) -> bool {
+        let finite = position.iter().chain(orientation).all(|x| x.is_finite());
+        let norm = orientation.iter().map(|x| x * x).sum::<f32>();
+        finite && (norm - 1.0).abs() < UNIT_TOLERANCE
+    }
+}
+
 /// Room in the command channel.
 pub const COMMAND_CAPACITY: usize = 64;
 /// Room in the pose channel: poses beyond it are dropped by the sender

@@ -6,8 +6,9 @@
 //! round-trip form, so they read back to the same bits):
 //!
 //! ```text
-//! grm-recording 1
+//! grm-recording 2
 //! scene <spec>            # the scene as given to grm run, or `-` (default)
+//! scene_hash <hex>        # the scene's content hash (Scene::content_hash)
 //! voxel_model <0|1>
 //! gravity <gx> <gy> <gz>  # m/s², as the run had it
 //! tool sphere <r> | tool capsule <r> <half_length>     # metres
@@ -22,6 +23,14 @@
 //! `t` lines carry the tool's mode (`push`, `blade`, `grasp`, or `-` when
 //! there is no tool), the pose it used, how many model steps were taken,
 //! and how many faces were released and reconstruction operations done.
+//!
+//! [`read`] checks what it reads as the live loop checks its inputs, and
+//! names the file and line of anything else: poses finite with a unit
+//! rotation ([`Pose::is_valid`]), the tool's shape, the rate, time scale
+//! and gravity in the scene's ranges, substeps in range (none when
+//! paused), operations within a budget, ticks one after another, and an
+//! `end` line last. Version 1 (before the scene's hash) is still read,
+//! with `scene_hash` `None`.
 
 use std::io::{BufRead, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -30,7 +39,8 @@ use std::thread::JoinHandle;
 use anyhow::{Context, bail};
 use crossbeam_channel::{Receiver, Sender, bounded};
 
-use super::input::Command;
+use super::input::{Command, Pose};
+use crate::config::bounds;
 use crate::cut::ToolMode;
 use crate::model::ToolShape;
 
@@ -67,6 +77,10 @@ pub enum Event {
 pub struct Header {
     /// The scene argument (`None`: the embedded default).
     pub scene: Option<String>,
+    /// The scene's [`crate::config::Scene::content_hash`] as loaded,
+    /// before the command line's overrides (`None`: a version-1
+    /// recording, made before the hash was written).
+    pub scene_hash: Option<u64>,
     pub voxel_model: bool,
     /// Gravity as the run had it (`--no-gravity` changes it).
     pub gravity: [f64; 3],
@@ -93,8 +107,12 @@ impl Recorder {
         let f = std::fs::File::create(path)
             .with_context(|| format!("cannot create the recording {}", path.display()))?;
         let mut w = BufWriter::new(f);
-        writeln!(w, "grm-recording 1")?;
+        writeln!(w, "grm-recording 2")?;
         writeln!(w, "scene {}", header.scene.as_deref().unwrap_or("-"))?;
+        match header.scene_hash {
+            Some(h) => writeln!(w, "scene_hash {h:016x}")?,
+            None => writeln!(w, "scene_hash -")?,
+        }
         writeln!(w, "voxel_model {}", header.voxel_model as u8)?;
         let [gx, gy, gz] = header.gravity;
         writeln!(w, "gravity {gx:?} {gy:?} {gz:?}")?;
@@ -200,108 +218,107 @@ pub struct Recording {
     pub header: Header,
     /// Commands and ticks, in order (the end is in `end`).
     pub events: Vec<Event>,
-    /// `(ticks, state_hash, dropped)`, when the run ended cleanly.
-    pub end: Option<(u64, u64, u64)>,
+    /// `(ticks, state_hash, dropped)`: the end line, which every recording
+    /// read has (one without is refused: its run did not finish).
+    pub end: (u64, u64, u64),
 }
 
-/// Reads a recording, with the line of any error.
+/// Lines of a recording with their numbers, for errors that name them.
+struct Lines<'a> {
+    file: &'a Path,
+    lines: std::iter::Enumerate<std::io::Lines<std::io::BufReader<std::fs::File>>>,
+    /// The last line's number (1-based).
+    at: usize,
+}
+
+impl Lines<'_> {
+    /// `file:line`.
+    fn here(&self) -> String {
+        format!("{}:{}", self.file.display(), self.at)
+    }
+
+    fn next_line(&mut self) -> anyhow::Result<Option<String>> {
+        match self.lines.next() {
+            None => Ok(None),
+            Some((i, l)) => {
+                self.at = i + 1;
+                Ok(Some(l.with_context(|| {
+                    format!("{}:{}", self.file.display(), i + 1)
+                })?))
+            }
+        }
+    }
+
+    /// The rest of the next line, which must start with `key`.
+    fn key(&mut self, key: &str) -> anyhow::Result<String> {
+        let Some(l) = self.next_line()? else {
+            bail!("{}: ends before `{key}`", self.file.display());
+        };
+        let rest = l
+            .strip_prefix(key)
+            .filter(|r| r.is_empty() || r.starts_with(' '))
+            .with_context(|| format!("{}: expected `{key}`, found `{l}`", self.here()))?;
+        Ok(rest.trim().to_string())
+    }
+
+    /// The next line's number after `key`, in the real range `r`.
+    fn real(&mut self, key: &str, r: bounds::Reals) -> anyhow::Result<f64> {
+        let v = self.key(key)?;
+        let x: f64 = v
+            .parse()
+            .with_context(|| format!("{}: `{key}` `{v}` is not a number", self.here()))?;
+        anyhow::ensure!(
+            bounds::holds_real(r, x),
+            "{}: `{key}` must be in {}, got {x}",
+            self.here(),
+            bounds::said_real(r)
+        );
+        Ok(x)
+    }
+}
+
+/// Reads a recording and checks it as the live loop checks its inputs;
+/// an error names the file and line.
 pub fn read(path: &Path) -> anyhow::Result<Recording> {
     let f = std::fs::File::open(path)
         .with_context(|| format!("cannot open the recording {}", path.display()))?;
-    let mut lines = std::io::BufReader::new(f).lines().enumerate();
-    let mut next = |key: &str| -> anyhow::Result<String> {
-        let (i, l) = lines
-            .next()
-            .with_context(|| format!("{}: ends before `{key}`", path.display()))?;
-        let l = l?;
-        let rest = l
-            .strip_prefix(key)
-            .with_context(|| format!("{}:{}: expected `{key}`", path.display(), i + 1))?;
-        Ok(rest.trim().to_string())
+    let mut r = Lines {
+        file: path,
+        lines: std::io::BufReader::new(f).lines().enumerate(),
+        at: 0,
     };
-    if next("grm-recording")? != "1" {
-        bail!("{}: not a version-1 grm recording", path.display());
-    }
-    let scene = next("scene")?;
-    let voxel_model = next("voxel_model")? == "1";
-    let g: Vec<f64> = next("gravity")?
-        .split_whitespace()
-        .map(str::parse)
-        .collect::<Result<_, _>>()
-        .context("gravity")?;
-    let gravity: [f64; 3] = g
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("{}: gravity needs three numbers", path.display()))?;
-    let tool = next("tool")?;
-    let clock = next("clock")?;
-    let rate_hz: f64 = next("rate_hz")?.parse().context("rate_hz")?;
-    let time_scale: f64 = next("time_scale")?.parse().context("time_scale")?;
-    let rate_ok = rate_hz > 0.0 && rate_hz <= 100_000.0;
-    let scale_ok = time_scale > 0.0 && time_scale <= 1000.0;
-    if !rate_ok || !scale_ok {
-        bail!(
-            "{}: rate_hz must be in (0, 100000] and time_scale in (0, 1000], got {rate_hz} and {time_scale}",
-            path.display()
-        );
-    }
-    if !gravity.iter().all(|g| g.is_finite()) {
-        bail!("{}: gravity must be finite", path.display());
-    }
-    let t: Vec<&str> = tool.split_whitespace().collect();
-    let shape = match t.as_slice() {
-        ["sphere", r] => ToolShape::Sphere { radius: r.parse()? },
-        ["capsule", r, h] => ToolShape::Capsule {
-            radius: r.parse()?,
-            half_length: h.parse()?,
-        },
-        _ => bail!("{}: bad tool line `{tool}`", path.display()),
-    };
-    let header = Header {
-        scene: (scene != "-").then_some(scene),
-        voxel_model,
-        gravity,
-        shape,
-        clock,
-        rate_hz,
-        time_scale,
-    };
+    let header = read_header(&mut r)?;
     let mut events = Vec::new();
     let mut end = None;
-    for (i, l) in lines {
-        let l = l?;
-        let bad = || format!("{}:{}: bad line `{l}`", path.display(), i + 1);
+    let mut ticks = 0u64;
+    while let Some(l) = r.next_line()? {
+        let here = r.here();
+        if end.is_some() {
+            bail!("{here}: a line after the end line");
+        }
         let w: Vec<&str> = l.split_whitespace().collect();
+        let bad = || format!("{here}: bad line `{l}`");
         match w.as_slice() {
-            ["c", t, c] => events.push(Event::Command(
-                t.parse().with_context(bad)?,
-                Command::parse(c).with_context(bad)?,
-            )),
-            ["t", t, s, fc, o, pz, rest @ ..] => {
-                let tool = match rest {
-                    ["-"] => None,
-                    [m, f @ ..] if f.len() == 7 => {
-                        let m = match *m {
-                            "push" => ToolMode::Push,
-                            "blade" => ToolMode::Blade,
-                            "grasp" => ToolMode::Grasp,
-                            _ => bail!(bad()),
-                        };
-                        let mut x = [0f32; 7];
-                        for (k, s) in f.iter().enumerate() {
-                            x[k] = s.parse().with_context(bad)?;
-                        }
-                        Some((m, [x[0], x[1], x[2]], [x[3], x[4], x[5], x[6]]))
-                    }
-                    _ => bail!(bad()),
-                };
-                events.push(Event::Tick(TickInput {
-                    tick: t.parse().with_context(bad)?,
-                    substeps: s.parse().with_context(bad)?,
-                    faces: fc.parse().with_context(bad)?,
-                    ops: o.parse().with_context(bad)?,
-                    paused: *pz == "1",
-                    tool,
-                }));
+            ["c", t, c] => {
+                let t: u64 = t.parse().with_context(bad)?;
+                anyhow::ensure!(
+                    t == ticks,
+                    "{here}: a command at tick {t}, but the next tick is {ticks}"
+                );
+                let c = Command::parse(c).with_context(|| format!("{here}: no command `{c}`"))?;
+                events.push(Event::Command(t, c));
+            }
+            ["t", rest @ ..] => {
+                let t =
+                    tick_line(rest).map_err(|e| anyhow::anyhow!("{here}: bad line `{l}`: {e}"))?;
+                anyhow::ensure!(
+                    t.tick == ticks,
+                    "{here}: tick {} where tick {ticks} comes next (ticks follow one another \
+                     from 0)",
+                    t.tick
+                );
+                ticks += 1;
+                events.push(Event::Tick(t));
             }
             ["end", t, h, d] => {
                 end = Some((
@@ -313,9 +330,182 @@ pub fn read(path: &Path) -> anyhow::Result<Recording> {
             _ => bail!(bad()),
         }
     }
+    let Some(end) = end else {
+        bail!(
+            "{}: the recording has no end line (its run did not finish, or the file was cut \
+             short after line {}): it cannot be checked",
+            path.display(),
+            r.at
+        );
+    };
     Ok(Recording {
         header,
         events,
         end,
+    })
+}
+
+fn read_header(r: &mut Lines) -> anyhow::Result<Header> {
+    let version = r.key("grm-recording")?;
+    let v2 = match version.as_str() {
+        "1" => false,
+        "2" => true,
+        _ => bail!(
+            "{}: a grm recording of version {version}; this grm reads versions 1 and 2",
+            r.here()
+        ),
+    };
+    let scene = r.key("scene")?;
+    anyhow::ensure!(!scene.is_empty(), "{}: the scene is empty", r.here());
+    let scene_hash = if v2 {
+        let h = r.key("scene_hash")?;
+        match h.as_str() {
+            "-" => None,
+            _ => Some(u64::from_str_radix(&h, 16).with_context(|| {
+                format!("{}: `scene_hash` `{h}` is not 16 hex digits", r.here())
+            })?),
+        }
+    } else {
+        None
+    };
+    let voxel_model = match r.key("voxel_model")?.as_str() {
+        "0" => false,
+        "1" => true,
+        v => bail!("{}: `voxel_model` must be 0 or 1, got `{v}`", r.here()),
+    };
+    let g = r.key("gravity")?;
+    let g: Vec<f64> = g
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("{}: `gravity` `{g}` is not three numbers", r.here()))?;
+    let gravity: [f64; 3] = g
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("{}: gravity needs three numbers", r.here()))?;
+    if let Some(x) = gravity
+        .iter()
+        .find(|&&x| !bounds::holds_real(bounds::GRAVITY, x))
+    {
+        bail!(
+            "{}: gravity must be in {} m/s² on each axis, got {x}",
+            r.here(),
+            bounds::said_real(bounds::GRAVITY)
+        );
+    }
+    let tool = r.key("tool")?;
+    let shape = tool_shape(&tool).map_err(|e| anyhow::anyhow!("{}: {e}", r.here()))?;
+    let clock = r.key("clock")?;
+    anyhow::ensure!(
+        clock == "real" || clock == "virtual",
+        "{}: `clock` must be real or virtual, got `{clock}`",
+        r.here()
+    );
+    let rate_hz = r.real("rate_hz", bounds::RATE_HZ)?;
+    let time_scale = r.real("time_scale", bounds::TIME_SCALE)?;
+    Ok(Header {
+        scene: (scene != "-").then_some(scene),
+        scene_hash,
+        voxel_model,
+        gravity,
+        shape,
+        clock,
+        rate_hz,
+        time_scale,
+    })
+}
+
+/// A `tool` line's shape, checked as a scene's.
+fn tool_shape(line: &str) -> Result<ToolShape, String> {
+    let num = |s: &str, what: &str, r: bounds::Reals| -> Result<f32, String> {
+        let x: f64 = s
+            .parse()
+            .map_err(|_| format!("the {what} `{s}` is not a number"))?;
+        if bounds::holds_real(r, x) {
+            Ok(x as f32)
+        } else {
+            Err(format!(
+                "the tool's {what} must be in {} m, got {x}",
+                bounds::said_real(r)
+            ))
+        }
+    };
+    let t: Vec<&str> = line.split_whitespace().collect();
+    Ok(match t.as_slice() {
+        ["sphere", r] => ToolShape::Sphere {
+            radius: num(r, "radius", bounds::TOOL_RADIUS_M)?,
+        },
+        ["capsule", r, h] => ToolShape::Capsule {
+            radius: num(r, "radius", bounds::TOOL_RADIUS_M)?,
+            half_length: num(h, "half length", bounds::TOOL_HALF_LENGTH_M)?,
+        },
+        _ => return Err(format!("bad tool line `{line}` (sphere R, or capsule R H)")),
+    })
+}
+
+/// A `t` line's fields after the `t`, checked as the loop checks its
+/// inputs and decisions.
+fn tick_line(w: &[&str]) -> Result<TickInput, String> {
+    let [t, s, fc, o, pz, rest @ ..] = w else {
+        return Err("too few fields".into());
+    };
+    let int = |s: &str, what: &str| -> Result<u64, String> {
+        s.parse()
+            .map_err(|_| format!("the {what} `{s}` is not a whole number"))
+    };
+    let paused = match *pz {
+        "0" => false,
+        "1" => true,
+        _ => return Err(format!("`paused` must be 0 or 1, got `{pz}`")),
+    };
+    let substeps = int(s, "substeps")?;
+    if paused && substeps != 0 {
+        return Err(format!("a paused tick takes no steps, got {substeps}"));
+    }
+    if !paused && !bounds::holds(bounds::SUBSTEPS, substeps) {
+        return Err(format!(
+            "substeps must be in {}, got {substeps}",
+            bounds::said(bounds::SUBSTEPS)
+        ));
+    }
+    let ops = int(o, "operations")?;
+    if ops > bounds::BUDGET_OPS.1 as u64 {
+        return Err(format!(
+            "at most {} operations in a tick, got {ops}",
+            bounds::BUDGET_OPS.1
+        ));
+    }
+    let faces = u32::try_from(int(fc, "faces")?).map_err(|_| format!("{fc} faces"))?;
+    let tool = match rest {
+        ["-"] => None,
+        [m, f @ ..] if f.len() == 7 => {
+            let m = match *m {
+                "push" => ToolMode::Push,
+                "blade" => ToolMode::Blade,
+                "grasp" => ToolMode::Grasp,
+                _ => return Err(format!("no tool mode `{m}` (push, blade, grasp or -)")),
+            };
+            let mut x = [0f32; 7];
+            for (k, s) in f.iter().enumerate() {
+                x[k] = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+            }
+            let (p, q) = ([x[0], x[1], x[2]], [x[3], x[4], x[5], x[6]]);
+            if !Pose::is_valid(&p, &q) {
+                return Err(
+                    "a pose that is not finite or not a unit rotation (the loop would have \
+                     rejected it)"
+                        .into(),
+                );
+            }
+            Some((m, p, q))
+        }
+        _ => return Err("the tool needs a mode and 7 numbers, or `-`".into()),
+    };
+    Ok(TickInput {
+        tick: int(t, "tick")?,
+        substeps: substeps as u32,
+        faces,
+        ops: ops as u32,
+        paused,
+        tool,
     })
 }

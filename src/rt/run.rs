@@ -317,9 +317,8 @@ fn feed(
 /// the virtual one) and returns its report. Refuses a recording that
 /// dropped events.
 pub fn replay(mut sim: Sim, rec: &Recording) -> anyhow::Result<(Sim, Report)> {
-    if let Some((_, _, dropped)) = rec.end
-        && dropped > 0
-    {
+    let (_, _, dropped) = rec.end;
+    if dropped > 0 {
         bail!("the recording dropped {dropped} events: it cannot be replayed exactly");
     }
     sim.restart_clock();

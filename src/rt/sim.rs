@@ -370,13 +370,7 @@ impl Sim {
     /// than the tool's top speed allows since then.
     fn take_pose(&mut self, p: Pose, now: u64) {
         self.totals.poses += 1;
-        let finite = p
-            .position
-            .iter()
-            .chain(&p.orientation)
-            .all(|x| x.is_finite());
-        let norm = p.orientation.iter().map(|x| x * x).sum::<f32>();
-        if !finite || (norm - 1.0).abs() >= 1e-3 {
+        if !Pose::is_valid(&p.position, &p.orientation) {
             self.totals.rejected_poses += 1;
             self.progress
                 .bad_poses
