@@ -20,7 +20,8 @@ pub struct Args {
     /// cuts). Without one (and a scene given), no tool.
     #[arg(long)]
     trajectory: Option<PathBuf>,
-    /// Stop after N ticks.
+    /// Stop after N ticks, in 1..=100000000 (a run's length in ticks,
+    /// however given, is at most that).
     #[arg(long, conflicts_with = "seconds")]
     ticks: Option<u64>,
     /// Stop after S seconds on the run's clock (default: the trajectory's
@@ -68,12 +69,13 @@ pub struct Args {
     /// iceoryx2's file prefix: processes with different ones never meet.
     #[arg(long)]
     ipc_file_prefix: Option<String>,
-    /// A snapshot of the vertex positions every N ticks (0: none).
+    /// A snapshot of the vertex positions every N ticks, in 0..=1000000
+    /// (0: none).
     #[arg(long, default_value_t = 10)]
     snapshot_every: u32,
     /// Voxels a topology pass gathers per tick, and an eighth as many
-    /// elements; a pass runs when the tissue's topology changed (0: no
-    /// topology service).
+    /// elements; a pass runs when the tissue's topology changed; in
+    /// 0..=67108864 (0: no topology service).
     #[arg(long, default_value_t = grm::ipc::TOPOLOGY_CHUNK)]
     topology_chunk: u32,
     /// Turn gravity off (the full voxel model, as soft as one step allows
