@@ -176,6 +176,8 @@ fn issue_13_every_one_of_120_attaches_moves_the_tool_and_gets_feedback() {
         report.ipc
     );
     assert_eq!(report.rejected_poses, 0);
+    // No receive on the loop's side failed (a connection it could not make).
+    assert_eq!(report.ipc.expect("ipc counts").receive_errors, 0);
 }
 
 /// Feedback samples a tracker's last line says it received (`grm track`
@@ -309,4 +311,5 @@ fn issue_13_every_tracker_process_that_attaches_moves_the_tool_and_gets_feedback
         failed.join("\n")
     );
     assert_eq!(r["rejected_poses"], 0);
+    assert_eq!(r["ipc"]["receive_errors"], 0, "{r:#}");
 }

@@ -85,6 +85,10 @@ pub struct IpcCounts {
     pub snapshots: u64,
     /// Topologies published.
     pub topologies: u64,
+    /// Receives on the pose and control services that failed (the
+    /// loop's side of a connection to a new client could not be made, or
+    /// a connection broke); that tick takes nothing more from the service.
+    pub receive_errors: u64,
     /// Elements and voxels the topology passes gathered.
     pub topology_work: u64,
 }
@@ -599,7 +603,15 @@ fn mode_command(mode: u8) -> Option<Command> {
 
 impl Outlet for Ports {
     fn poll(&mut self, controls: &Controls) {
-        while let Ok(Some(s)) = self.control.receive() {
+        loop {
+            let s = match self.control.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(_) => {
+                    self.counts.receive_errors += 1;
+                    break;
+                }
+            };
             match s.command() {
                 Some(c) => {
                     if controls.command(c) {
@@ -611,8 +623,15 @@ impl Outlet for Ports {
                 None => self.counts.unknown_commands += 1,
             }
         }
-        while let Ok(Some(s)) = self.pose.receive() {
-            let p = *s;
+        loop {
+            let p = match self.pose.receive() {
+                Ok(Some(s)) => *s,
+                Ok(None) => break,
+                Err(_) => {
+                    self.counts.receive_errors += 1;
+                    break;
+                }
+            };
             self.counts.poses += 1;
             // A mode change is a tool command; one the channel could not
             // take is tried again with the next pose.
