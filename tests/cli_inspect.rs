@@ -29,6 +29,9 @@ fn json_has_exactly_the_documented_keys() {
         "compression",
         "build_ms",
         "invariants",
+        "failed_invariants",
+        "mass_error",
+        "mass_tolerance",
     ];
     let mut got = keys.clone();
     got.sort_unstable();
@@ -61,6 +64,12 @@ fn json_has_exactly_the_documented_keys() {
         ]
     );
     assert!(inv.values().all(|b| b == true));
+    assert_eq!(v["failed_invariants"], serde_json::json!([]));
+    let (err, tol) = (
+        v["mass_error"].as_f64().unwrap(),
+        v["mass_tolerance"].as_f64().unwrap(),
+    );
+    assert!(err <= tol && tol < 1e-11, "{err} {tol}");
 }
 
 #[test]
@@ -212,12 +221,16 @@ fn cut_reports_a_torn_strip_with_its_documented_keys() {
         "reconstruction_us_max",
         "step_us_mean",
         "invariants_hold",
+        "failed_invariants",
+        "invariants",
         "mass_error",
     ];
     want.sort();
     assert_eq!(k, want);
     assert_eq!(v["mode"], "Grasp");
     assert_eq!(v["invariants_hold"], true);
+    assert_eq!(v["failed_invariants"], serde_json::json!([]));
+    assert_eq!(v["invariants"]["sharing"], true);
     assert!(v["torn"].as_u64().unwrap() > 0 && v["splits"].as_u64().unwrap() > 0);
     assert!(v["max_ops_per_tick"].as_u64().unwrap() <= v["budget_ops"].as_u64().unwrap());
 }

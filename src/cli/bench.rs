@@ -169,14 +169,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         voxel: v,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        say!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_text(&report);
-        println!(
+        say!(
             "tool contacts per step: {:.1} (GRM), {:.1} (voxel); gravity off for the bench",
-            contacts[0], contacts[1]
+            contacts[0],
+            contacts[1]
         );
-        println!(
+        say!(
             "Force mode would be stable below dt = {:.3} ms (GRM), {:.3} ms (voxel); this run: {:.3} ms, {:?}",
             critical[0] * 1e3,
             critical[1] * 1e3,
@@ -300,16 +301,18 @@ impl Run {
 }
 
 fn print_text(r: &Report) {
-    println!("                    GRM        voxel");
-    println!(
+    say!("                    GRM        voxel");
+    say!(
         "elements     {:>10} {:>12}",
-        r.grm.elements, r.voxel.elements
+        r.grm.elements,
+        r.voxel.elements
     );
-    println!(
+    say!(
         "vertices     {:>10} {:>12}",
-        r.grm.vertices, r.voxel.vertices
+        r.grm.vertices,
+        r.voxel.vertices
     );
-    println!("ns per element-step by phase");
+    say!("ns per element-step by phase");
     let (g, v) = (&r.grm.phases_ns_per_element, &r.voxel.phases_ns_per_element);
     let mut rows: Vec<(&str, f64, f64)> = g
         .named()
@@ -323,14 +326,15 @@ fn print_text(r: &Report) {
         r.voxel.ns_per_element_step,
     ));
     for (name, g, v) in rows {
-        println!("  {name:<20} {g:>8.2} {v:>12.2}");
+        say!("  {name:<20} {g:>8.2} {v:>12.2}");
     }
-    println!(
+    say!(
         "steps per s  {:>10.0} {:>12.0}",
-        r.grm.steps_per_s, r.voxel.steps_per_s
+        r.grm.steps_per_s,
+        r.voxel.steps_per_s
     );
     if r.grm.separations + r.voxel.separations > 0 {
-        println!(
+        say!(
             "cutting: separations {} / {}, vertex splits {} / {}, reconstruction ops {} / {}; mean elements {:.0} / {:.0}",
             r.grm.separations,
             r.voxel.separations,
@@ -343,7 +347,7 @@ fn print_text(r: &Report) {
         );
     }
     let element_ratio = r.grm.mean_elements / r.voxel.mean_elements;
-    println!(
+    say!(
         "step time GRM / voxel {:.4}; element ratio {:.4}; ({:.2}× the element ratio)",
         r.step_time_ratio,
         element_ratio,

@@ -221,35 +221,45 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         mass_error: check.mass_error,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        say!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         let r = &report;
-        println!(
+        say!(
             "{} with {} ({}), budget {} ops/tick",
-            r.scene, r.trajectory, r.mode, r.budget_ops
+            r.scene,
+            r.trajectory,
+            r.mode,
+            r.budget_ops
         );
-        println!(
+        say!(
             "ticks: {} with the tool, then {} until the queue drained{}",
             r.ticks_with_tool,
             r.drain_ticks,
             if r.drained { "" } else { " (NOT drained)" }
         );
         let at = |t: Option<u64>| t.map_or("none".to_string(), |t| t.to_string());
-        println!(
+        say!(
             "last face released at tick {}, queue empty at tick {} ({} ticks to drain)",
             at(r.last_release_tick),
             at(r.drained_at_tick),
             at(r.ticks_to_drain)
         );
-        println!(
+        say!(
             "elements {} -> {}, vertices {} -> {}",
-            r.elements_start, r.elements_end, r.vertices_start, r.vertices_end
+            r.elements_start,
+            r.elements_end,
+            r.vertices_start,
+            r.vertices_end
         );
-        println!(
+        say!(
             "separations {} (torn {}), vertex splits {}, children {}, parents retired {}",
-            r.separations, r.torn, r.splits, r.children, r.retired
+            r.separations,
+            r.torn,
+            r.splits,
+            r.children,
+            r.retired
         );
-        println!(
+        say!(
             "reconstruction: {} ops over {} ticks, at most {} in a tick (budget {}), queue at most {}",
             r.reconstruction_ops,
             r.ticks_with_reconstruction,
@@ -257,11 +267,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             r.budget_ops,
             r.max_queue
         );
-        println!(
+        say!(
             "phase (b) {:.1} µs mean, {:.1} µs max per tick; whole tick {:.1} µs mean",
-            r.reconstruction_us_mean, r.reconstruction_us_max, r.step_us_mean
+            r.reconstruction_us_mean,
+            r.reconstruction_us_max,
+            r.step_us_mean
         );
-        println!(
+        say!(
             "capacity events {}; invariants {}; mass error {:.2e}",
             r.capacity_events,
             if r.invariants_hold {

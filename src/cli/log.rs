@@ -138,7 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         tick_us_max: hist.max() as f64 / 1e3,
         runs,
     };
-    println!(
+    say!(
         "log: {records} records in {} runs, {missed} missed, {} deadline misses",
         summary.runs.len(),
         summary.deadline_misses

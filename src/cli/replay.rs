@@ -75,12 +75,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     super::run::print_summary(&report);
     let (ticks, hash, _) = rec.end;
     if report.state_hash == format!("{hash:016x}") && report.ticks == ticks {
-        println!("replay: {ticks} ticks, state hash {hash:016x} — the same as recorded");
+        say!("replay: {ticks} ticks, state hash {hash:016x} — the same as recorded");
         Ok(ExitCode::SUCCESS)
     } else {
-        println!(
+        say!(
             "replay: DIFFERS — recorded {ticks} ticks to {hash:016x}, replayed {} to {}",
-            report.ticks, report.state_hash
+            report.ticks,
+            report.state_hash
         );
         Ok(ExitCode::from(super::EXIT_INVARIANT))
     }

@@ -430,5 +430,7 @@ mod tests {
         l.vertex_mass[0] *= 0.5;
         let inv = validate(&l, &g, &o.densities);
         assert!(!inv.mass && inv.conformity, "{inv:?}");
+        // Said by name, as grm inspect prints it.
+        assert_eq!(inv.failed().collect::<Vec<_>>(), ["mass"]);
     }
 }
