@@ -38,7 +38,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let summary = Summary::new(&layout, build_ms, invariants);
 
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&with_scan(&scene, &summary)?)?
+        );
     } else {
         print_text(&scene, &layout, &summary, check_ms);
     }
@@ -89,6 +92,8 @@ fn generated(kind: &str, n: u32) -> Scene {
     scene.file = PathBuf::from(format!("{kind}:{n}"));
     scene.grid = grid;
     scene.materials.truncate(1);
+    scene.material_names.truncate(1);
+    scene.components = None;
     scene.anchors.clear();
     scene.max_level = config::deepest_level(dims);
     // The loop's defaults, not the organ's (which runs at half speed).
@@ -108,6 +113,7 @@ fn print_text(scene: &Scene, layout: &layout::Layout, s: &Summary, check_ms: f64
         layout.max_level()
     );
     println!("voxels       {}", s.voxels);
+    print_scan(scene);
     println!(
         "elements     {}  (compression {:.4})",
         s.elements, s.compression
@@ -143,5 +149,60 @@ fn print_text(scene: &Scene, layout: &layout::Layout, s: &Summary, check_ms: f64
     println!("invariants");
     for (name, ok) in s.invariants.named() {
         println!("  {name:<15} {}", if ok { "ok" } else { "FAILED" });
+    }
+}
+
+/// The summary as JSON, with `components` when the scene filters pieces
+/// and `materials` (voxels per material) when it names materials.
+fn with_scan(scene: &Scene, s: &Summary) -> anyhow::Result<serde_json::Value> {
+    let mut v = serde_json::to_value(s)?;
+    if let Some(c) = &scene.components {
+        v["components"] = serde_json::to_value(c)?;
+    }
+    if names_materials(scene) {
+        let m: serde_json::Map<String, serde_json::Value> = material_voxels(scene)
+            .into_iter()
+            .map(|(n, c)| (n, c.into()))
+            .collect();
+        v["materials"] = m.into();
+    }
+    Ok(v)
+}
+
+/// True when the scene has named `materials` (as a scan's labels use).
+fn names_materials(scene: &Scene) -> bool {
+    scene
+        .material_names
+        .iter()
+        .any(|n| n != "material" && !n.starts_with("regions["))
+}
+
+/// Tissue voxels of each material, by name.
+fn material_voxels(scene: &Scene) -> Vec<(String, u64)> {
+    let mut n = vec![0u64; scene.materials.len() + 1];
+    for &c in scene.grid.cells() {
+        n[c as usize] += 1;
+    }
+    (0..scene.materials.len())
+        .map(|i| {
+            let name = scene.material_names.get(i).cloned();
+            (name.unwrap_or_else(|| format!("#{i}")), n[i + 1])
+        })
+        .collect()
+}
+
+fn print_scan(scene: &Scene) {
+    if names_materials(scene) {
+        let m: Vec<String> = material_voxels(scene)
+            .into_iter()
+            .map(|(n, c)| format!("{n} {c}"))
+            .collect();
+        println!("materials    {}", m.join(", "));
+    }
+    if let Some(c) = &scene.components {
+        println!(
+            "pieces       {} found, {} kept, {} dropped ({} voxels; largest {})",
+            c.found, c.kept, c.dropped, c.voxels_dropped, c.largest_voxels
+        );
     }
 }

@@ -264,7 +264,9 @@ impl Walker<'_> {
                 j += 1;
                 continue;
             }
-            let keyed = k == Kind::Ident && self.kind(j + 1) == Some(Kind::Colon);
+            // Struct fields (`name:`) and map keys (`"liver":`, `1:`).
+            let keyed =
+                matches!(k, Kind::Ident | Kind::Literal) && self.kind(j + 1) == Some(Kind::Colon);
             let (key, value) = if keyed { (Some(j), j + 2) } else { (None, j) };
             out.push((key, value));
             let next = self.skip_value(value);
@@ -281,7 +283,7 @@ impl Walker<'_> {
         let found = match seg {
             Seg::Key(name) => elems
                 .iter()
-                .find(|(k, _)| k.is_some_and(|k| self.toks[k].text == name))
+                .find(|(k, _)| k.is_some_and(|k| key_text(self.toks[k].text) == name))
                 .map(|&(k, v)| (k.unwrap_or(v), v)),
             Seg::Index(n) => {
                 let positional: Vec<_> = elems.iter().filter(|(k, _)| k.is_none()).collect();
@@ -304,6 +306,13 @@ impl Walker<'_> {
             _ => None,
         }
     }
+}
+
+/// A key as a path names it: a quoted map key without its quotes.
+fn key_text(t: &str) -> &str {
+    t.strip_prefix('"')
+        .and_then(|t| t.strip_suffix('"'))
+        .unwrap_or(t)
 }
 
 /// Line and column (1-based) of the key path `path` in `src`: the key

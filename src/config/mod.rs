@@ -10,6 +10,7 @@ mod error;
 pub mod locate;
 pub mod raw;
 mod resolve;
+mod scan;
 pub mod trajectory;
 
 use std::path::{Path, PathBuf};
@@ -45,8 +46,15 @@ pub struct Scene {
     pub file: PathBuf,
     /// The tissue volume.
     pub grid: VoxelGrid,
-    /// Materials: index 0 is the scene's, index `i + 1` region `i`'s.
+    /// Materials: index 0 is the scene's, index `i + 1` region `i`'s,
+    /// then the named `materials` in name order.
     pub materials: Vec<Material>,
+    /// How each of `materials` is called in reports: `material`,
+    /// `regions[i]`, or its name in `materials`.
+    pub material_names: Vec<String>,
+    /// What `volume.components` found, kept and dropped (`None` without
+    /// that key).
+    pub components: Option<crate::volume::ComponentReport>,
     /// Vertices inside any anchor are fixed (voxel coordinates).
     pub anchors: Vec<Anchor>,
     /// Deepest element level.

@@ -27,6 +27,10 @@ pub struct SceneFile {
     /// (default: none).
     #[serde(default)]
     pub regions: Vec<RegionFile>,
+    /// Named materials, each a patch on `material`, for `volume.labels`
+    /// to name (default: none).
+    #[serde(default)]
+    pub materials: std::collections::BTreeMap<String, MaterialPatch>,
     /// Regions whose vertices are held fixed (default: none).
     #[serde(default)]
     pub anchors: Vec<AnchorFile>,
@@ -74,13 +78,94 @@ pub struct VolumeFile {
     /// file (default: none).
     #[serde(default)]
     pub label_file: Option<String>,
-    /// Label values that count as tissue (default: every non-zero label).
+    /// Label values that count as tissue, or label values mapped to
+    /// named materials (default: every non-zero label).
     #[serde(default)]
-    pub labels: Option<Vec<i64>>,
+    pub labels: Option<LabelsFile>,
+    /// A window of scaled intensities that counts as tissue, for scalar
+    /// scans (default: none).
+    #[serde(default)]
+    pub threshold: Option<WindowFile>,
+    /// Which face-connected pieces of tissue to keep (default: all).
+    #[serde(default)]
+    pub components: Option<ComponentsFile>,
     /// Shapes added to or subtracted from the volume, in order
     /// (default: none).
     #[serde(default)]
     pub shapes: Vec<ShapeOp>,
+}
+
+/// `labels`: a list of label values (`[1, 2]`), tissue of the scene's
+/// material, or a map of label values to material names
+/// (`{1: "liver", 2: "vessel"}`), in the order written.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LabelsFile {
+    Values(Vec<i64>),
+    Materials(Vec<(i64, String)>),
+}
+
+impl<'de> Deserialize<'de> for LabelsFile {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = LabelsFile;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(
+                    "a list of label values `[1, 2]` or a map of label values to material \
+                     names `{1: \"liver\", 2: \"vessel\"}`",
+                )
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<Self::Value, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = a.next_element::<i64>()? {
+                    v.push(x);
+                }
+                Ok(LabelsFile::Values(v))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<Self::Value, A::Error> {
+                let mut v = Vec::new();
+                while let Some(e) = a.next_entry::<i64, String>()? {
+                    v.push(e);
+                }
+                Ok(LabelsFile::Materials(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// An intensity window, in the scan's scaled values: `min <= v <= max`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Threshold")]
+pub struct WindowFile {
+    /// Lowest value that is tissue (default: no lower bound).
+    #[serde(default)]
+    pub min: Option<f64>,
+    /// Highest value that is tissue (default: no upper bound).
+    #[serde(default)]
+    pub max: Option<f64>,
+    /// A material of `materials` for the tissue (default: the scene's
+    /// `material`).
+    #[serde(default)]
+    pub material: Option<String>,
+}
+
+/// Pieces of tissue to keep, joined through faces.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Components")]
+pub struct ComponentsFile {
+    /// Keep only the N largest pieces (default: all).
+    #[serde(default)]
+    pub keep_largest: Option<i64>,
+    /// Drop pieces of fewer voxels (default: none dropped).
+    #[serde(default)]
+    pub min_voxels: Option<i64>,
 }
 
 /// One step of the volume's construction.

@@ -58,6 +58,18 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
         materials.push(patch(ctx, &p.k("material"), &base, &r.material)?);
     }
 
+    let mut material_names = super::scan::region_names(materials.len());
+    super::scan::named_materials(
+        ctx,
+        &root.k("materials"),
+        &base,
+        &f.materials,
+        &mut materials,
+        &mut material_names,
+    )?;
+    let rule = super::scan::rule(ctx, &vol, &f.volume, label.is_some(), &material_names)?;
+    let components = super::scan::component_rule(ctx, &vol.k("components"), &f.volume)?;
+
     let mut shapes = Vec::with_capacity(f.volume.shapes.len());
     for (i, op) in f.volume.shapes.iter().enumerate() {
         let p = vol.k("shapes").i(i);
@@ -108,14 +120,23 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
 
     // Rasterise: label volume first, then shapes in order, then regions.
     let mut grid = VoxelGrid::new(dims, voxel_size);
-    if let Some((path, labels)) = &label {
-        volume::read_label_volume(path, labels.as_deref(), &mut grid)
-            .map_err(|e| ctx.invalid(&vol.k("label_file"), format!("{}: {e}", path.display())))?;
+    if let Some(path) = &label {
+        super::scan::read(
+            ctx,
+            &vol,
+            path,
+            &rule,
+            &f.volume,
+            &material_names,
+            &mut grid,
+        )?;
     }
     for (add, s) in &shapes {
         let code = if *add { 1 } else { EMPTY };
         grid.paint(s, |_| code);
     }
+    // Pieces are found on the whole volume; regions only recolour tissue.
+    let components = components.map(|r| grid.filter_components(r));
     for (i, s) in region_shapes.iter().enumerate() {
         let code = (i + 2) as u8;
         grid.paint(s, |c| if c == EMPTY { EMPTY } else { code });
@@ -138,6 +159,8 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
         file: ctx.file.to_path_buf(),
         grid,
         materials,
+        material_names,
+        components,
         anchors,
         max_level,
         capacity,
@@ -282,7 +305,7 @@ pub fn deepest_level(dims: [u32; 3]) -> u8 {
     (31 - m.leading_zeros()) as u8
 }
 
-type LabelSource = Option<(PathBuf, Option<Vec<i64>>)>;
+type LabelSource = Option<PathBuf>;
 
 fn grid_shape(
     ctx: &Ctx,
@@ -320,17 +343,6 @@ fn grid_shape(
         )?),
         None => None,
     };
-    if let Some(labels) = &v.labels {
-        if labels.is_empty() {
-            return Err(ctx.invalid(
-                &vol.k("labels"),
-                "give at least one label value, or leave `labels` out for every non-zero label",
-            ));
-        }
-        if v.label_file.is_none() {
-            return Err(ctx.invalid(&vol.k("labels"), "`labels` needs a `label_file`"));
-        }
-    }
     let Some(file) = &v.label_file else {
         let dims = dims_given
             .ok_or_else(|| ctx.invalid(vol, "`dims` is required when there is no `label_file`"))?;
@@ -382,7 +394,7 @@ fn grid_shape(
             ));
         }
     };
-    Ok((header.dims, size, Some((path, v.labels.clone()))))
+    Ok((header.dims, size, Some(path)))
 }
 
 /// Largest coordinate or length, voxels: far beyond any grid, and far
@@ -486,7 +498,12 @@ fn material(ctx: &Ctx, p: &P, m: &MaterialFile) -> Result<Material, ConfigError>
     })
 }
 
-fn patch(ctx: &Ctx, p: &P, base: &Material, m: &MaterialPatch) -> Result<Material, ConfigError> {
+pub(super) fn patch(
+    ctx: &Ctx,
+    p: &P,
+    base: &Material,
+    m: &MaterialPatch,
+) -> Result<Material, ConfigError> {
     material(
         ctx,
         p,

@@ -5,10 +5,15 @@
 //! coordinates; lattice points (element vertices) sit at integer
 //! coordinates. Storage is x-fastest: index `i + nx·(j + ny·k)`.
 
+mod components;
 mod nifti;
 mod shapes;
 
-pub use nifti::{LabelHeader, LabelVolumeError, read_label_header, read_label_volume};
+pub use components::{ComponentReport, ComponentRule};
+pub use nifti::{
+    LabelHeader, LabelVolumeError, ScanCounts, ScanRule, read_label_header, read_label_volume,
+    read_scan,
+};
 pub use shapes::Shape;
 
 /// Largest grid edge, in voxels.
