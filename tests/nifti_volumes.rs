@@ -437,6 +437,16 @@ fn each_damaged_header_field_is_named() {
             "field datatype is 999",
         ),
         (
+            "complex voxels",
+            set(nif::DATATYPE, &[i16b(32), i16b(64)].concat()),
+            "field datatype is 32 (Complex64)",
+        ),
+        (
+            "bitpix",
+            set(nif::DATATYPE + 2, &i16b(16)),
+            "field bitpix is 16",
+        ),
+        (
             "pixdim[2] = 0",
             set(nif::PIXDIM + 8, &f32b(0.0)),
             "field pixdim[2] is 0",

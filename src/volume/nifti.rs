@@ -166,14 +166,16 @@ fn check_header(h: &NiftiHeader) -> Result<LabelHeader, LabelVolumeError> {
         NiftiType::Uint32 | NiftiType::Int32 | NiftiType::Float32 => 32,
         NiftiType::Uint64 | NiftiType::Int64 | NiftiType::Float64 => 64,
         other => {
-            return Err(LabelVolumeError::Unreadable(format!(
-                "voxel type {other:?} is not a label type; use an integer or float type"
+            return Err(LabelVolumeError::BadHeader(format!(
+                "field datatype is {} ({other:?}), not a label or scan type; use an integer or \
+                 float type",
+                h.datatype
             )));
         }
     };
     if h.bitpix != bits {
-        return Err(LabelVolumeError::Unreadable(format!(
-            "bitpix is {} but voxel type {ty:?} has {bits} bits",
+        return Err(LabelVolumeError::BadHeader(format!(
+            "damaged header: field bitpix is {} but voxel type {ty:?} has {bits} bits",
             h.bitpix
         )));
     }
