@@ -263,10 +263,12 @@ pub fn read_scan(
             header.dims, h.bitpix, h.vox_offset
         ))
     };
-    let gz = path
+    // Only a plain `.nii` holds its data in the same file, uncompressed
+    // (a `.hdr` has it in the `.img` beside it).
+    let nii = path
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("gz"));
-    if !gz
+        .is_some_and(|e| e.eq_ignore_ascii_case("nii"));
+    if nii
         && let Ok(m) = std::fs::metadata(path)
         && m.len() < need
     {
