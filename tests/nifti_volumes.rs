@@ -556,4 +556,7 @@ fn components_keep_the_largest_pieces_and_say_what_was_dropped() {
         with("(min_voxels: -1)").unwrap_err().path(),
         "volume.components.min_voxels"
     );
+    let e = with("(min_voxels: 1001)").unwrap_err();
+    assert_eq!(e.path(), "volume.components.min_voxels");
+    assert!(e.to_string().contains("the largest of 1000 voxels"), "{e}");
 }

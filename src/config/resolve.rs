@@ -118,7 +118,8 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
         vertices: factor(ctx, &cap.k("vertices"), f.layout.capacity.vertices)?,
     };
 
-    // Rasterise: label volume first, then shapes in order, then regions.
+    // Rasterise: label volume first, then shapes in order, the components
+    // filter, then regions.
     let mut grid = VoxelGrid::new(dims, voxel_size);
     if let Some(path) = &label {
         super::scan::read(
@@ -137,6 +138,7 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
     }
     // Pieces are found on the whole volume; regions only recolour tissue.
     let components = components.map(|r| grid.filter_components(r));
+    super::scan::check_pieces(ctx, &vol.k("components"), components.as_ref())?;
     for (i, s) in region_shapes.iter().enumerate() {
         let code = (i + 2) as u8;
         grid.paint(s, |c| if c == EMPTY { EMPTY } else { code });

@@ -10,7 +10,7 @@ use super::check::{Ctx, P, num};
 use super::error::ConfigError;
 use super::raw::{LabelsFile, MaterialPatch, VolumeFile};
 use super::resolve::{MAX_MATERIALS, patch};
-use crate::volume::{self, ComponentRule, MAX_VOXELS, ScanRule, VoxelGrid};
+use crate::volume::{self, ComponentReport, ComponentRule, MAX_VOXELS, ScanRule, VoxelGrid};
 
 /// Names of the scene's material and its regions' (`n` in all).
 pub(super) fn region_names(n: usize) -> Vec<String> {
@@ -200,6 +200,25 @@ pub(super) fn component_rule(
         keep_largest,
         min_voxels,
     }))
+}
+
+/// An error when the `components` filter dropped every piece (only
+/// `min_voxels` can).
+pub(super) fn check_pieces(
+    ctx: &Ctx,
+    p: &P,
+    report: Option<&ComponentReport>,
+) -> Result<(), ConfigError> {
+    match report {
+        Some(r) if r.found > 0 && r.kept == 0 => Err(ctx.invalid(
+            &p.k("min_voxels"),
+            format!(
+                "every piece of tissue is smaller: {} pieces, the largest of {} voxels",
+                r.found, r.largest_voxels
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Reads the label file into `grid` by `rule`; a label that is in no
