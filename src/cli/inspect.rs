@@ -42,7 +42,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     ));
 
     if args.json {
-        println!(
+        say!(
             "{}",
             serde_json::to_string_pretty(&with_scan(&scene, &summary)?)?
         );
@@ -110,22 +110,23 @@ fn generated(kind: &str, n: u32) -> Scene {
 
 fn print_text(scene: &Scene, layout: &layout::Layout, s: &Summary, check_ms: f64) {
     let [nx, ny, nz] = scene.grid.dims();
-    println!("scene        {} ({})", scene.name, scene.file.display());
-    println!(
+    say!("scene        {} ({})", scene.name, scene.file.display());
+    say!(
         "grid         {nx} × {ny} × {nz}, voxel {} mm, max level {}",
         scene.grid.voxel_size() * 1e3,
         layout.max_level()
     );
-    println!("voxels       {}", s.voxels);
+    say!("voxels       {}", s.voxels);
     print_scan(scene);
-    println!(
+    say!(
         "elements     {}  (compression {:.4})",
-        s.elements, s.compression
+        s.elements,
+        s.compression
     );
     for (l, n) in s.elements_per_level.iter().enumerate() {
-        println!("  level {l:<2}   {n}");
+        say!("  level {l:<2}   {n}");
     }
-    println!(
+    say!(
         "vertices     {}  (per element min {}, mean {:.2}, max {}; {} fixed)",
         s.vertices,
         s.vertices_per_element.min,
@@ -133,33 +134,34 @@ fn print_text(scene: &Scene, layout: &layout::Layout, s: &Summary, check_ms: f64
         s.vertices_per_element.max,
         layout.fixed_count()
     );
-    println!(
+    say!(
         "capacity     {} elements, {} vertices reserved",
         layout.element_capacity(),
         layout.vertex_capacity()
     );
-    println!(
+    say!(
         "build        {:.1} ms ({} rounds), check {:.1} ms",
         s.build_ms,
         layout.build_rounds(),
         check_ms,
     );
-    println!(
+    say!(
         "memory       {:.1} MB layout, of which {:.1} MB look-up table ({:.1} bytes per voxel)",
         layout.bytes() as f64 / 1e6,
         layout.lut().bytes() as f64 / 1e6,
         layout.bytes() as f64 / scene.grid.len() as f64
     );
-    println!("invariants");
+    say!("invariants");
     for (name, ok) in s.invariants.named() {
-        println!("  {name:<15} {}", if ok { "ok" } else { "FAILED" });
+        say!("  {name:<15} {}", if ok { "ok" } else { "FAILED" });
     }
-    println!(
+    say!(
         "  mass error {:.2e} (tolerance {:.2e})",
-        s.mass_error, s.mass_tolerance
+        s.mass_error,
+        s.mass_tolerance
     );
     if !s.failed_invariants.is_empty() {
-        println!("invariants FAILED: {}", s.failed_invariants.join(", "));
+        say!("invariants FAILED: {}", s.failed_invariants.join(", "));
     }
 }
 
@@ -208,12 +210,16 @@ fn print_scan(scene: &Scene) {
             .into_iter()
             .map(|(n, c)| format!("{n} {c}"))
             .collect();
-        println!("materials    {}", m.join(", "));
+        say!("materials    {}", m.join(", "));
     }
     if let Some(c) = &scene.components {
-        println!(
+        say!(
             "pieces       {} found, {} kept, {} dropped ({} voxels; largest {})",
-            c.found, c.kept, c.dropped, c.voxels_dropped, c.largest_voxels
+            c.found,
+            c.kept,
+            c.dropped,
+            c.voxels_dropped,
+            c.largest_voxels
         );
     }
 }
