@@ -96,7 +96,9 @@ fn options(max_level: u8) -> BuildOptions {
 }
 
 /// The LUT's answers agree with the element data: every voxel's element
-/// holds it, and every vertex's elements are exactly those that list it.
+/// holds it; the vertices at a point are consecutive, the first the
+/// LUT's; the elements at a point are exactly those that list a vertex
+/// there, each one vertex.
 fn lut_agrees(l: &Layout, g: &VoxelGrid) -> Result<(), TestCaseError> {
     let [nx, ny, nz] = g.dims();
     for k in 0..nz {
@@ -118,13 +120,20 @@ fn lut_agrees(l: &Layout, g: &VoxelGrid) -> Result<(), TestCaseError> {
             listing[v as usize].push(e);
         }
     }
-    for (v, mut expect) in listing.into_iter().enumerate() {
-        let p = l.position(v as u32);
-        prop_assert_eq!(l.lut().vertex_at(p), Some(v as u32));
+    for v in 0..l.vertex_count() as u32 {
+        let p = l.position(v);
+        let here = l.vertices_at(p);
+        prop_assert!(here.contains(&v), "vertex {} at {:?}: {:?}", v, p, here);
+        prop_assert_eq!(l.lut().vertex_at(p), Some(here.start));
+        prop_assert!(!listing[v as usize].is_empty(), "vertex {} unused", v);
+        if here.start != v {
+            continue;
+        }
+        let mut expect: Vec<u32> = here.flat_map(|w| listing[w as usize].clone()).collect();
         let mut got = l.elements_at_vertex(p).as_slice().to_vec();
         got.sort_unstable();
         expect.sort_unstable();
-        prop_assert_eq!(got, expect, "vertex {} at {:?}", v, p);
+        prop_assert_eq!(got, expect, "point {:?}", p);
     }
     Ok(())
 }

@@ -6,6 +6,7 @@
 
 use super::{CutParams, Cutter, Grasp, Home, refine};
 use crate::config::{Anchor, Material};
+use crate::layout::groups::{around, voxel_groups};
 use crate::layout::{Layout, octant};
 use crate::model::{Full, Model, RestElement, State};
 
@@ -193,13 +194,6 @@ pub(super) fn build(
     }
 }
 
-/// Offsets of the eight voxels around a lattice point: voxel `d` is at
-/// `p − (d & 1, d >> 1 & 1, d >> 2)`.
-#[inline]
-fn around(d: u32) -> [u32; 3] {
-    [d & 1, (d >> 1) & 1, d >> 2]
-}
-
 impl Cutter {
     /// The element that holds voxel `p`, through the LUT.
     pub(crate) fn element_at(&self, p: [u32; 3]) -> Option<u32> {
@@ -303,47 +297,13 @@ impl Cutter {
                 el[d as usize] = e;
             }
         }
-        let mut parent = [0u8, 1, 2, 3, 4, 5, 6, 7];
-        fn find(parent: &mut [u8; 8], mut x: u8) -> u8 {
-            while parent[x as usize] != x {
-                parent[x as usize] = parent[parent[x as usize] as usize];
-                x = parent[x as usize];
-            }
-            x
-        }
-        let mut union = |a: u8, b: u8| {
-            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-            if ra != rb {
-                parent[ra.max(rb) as usize] = ra.min(rb);
-            }
-        };
-        for d in 0..8u32 {
-            if el[d as usize] == u32::MAX {
-                continue;
-            }
-            for axis in 0..3 {
-                let bit = 1 << axis;
-                // Voxel d (at offset bit set: the lower one) and its
-                // neighbour towards +axis.
-                if d & bit == 0 {
-                    continue;
-                }
-                let n = d & !bit;
-                if el[n as usize] == u32::MAX {
-                    continue;
-                }
-                let o = around(d);
-                let lower = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
-                if self.released[self.voxel_index(lower)] & (1 << axis) == 0 {
-                    union(d as u8, n as u8);
-                }
-            }
-            for n in 0..d {
-                if el[n as usize] == el[d as usize] {
-                    union(d as u8, n as u8);
-                }
-            }
-        }
+        // The layout's rule (`layout/groups.rs`), with released faces
+        // no longer joining.
+        let root = voxel_groups(&el, |d, axis| {
+            let o = around(d);
+            let lower = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+            self.released[self.voxel_index(lower)] & (1 << axis) == 0
+        });
         // Distinct elements with the group of their first voxel.
         let mut out = [u32::MAX; 8];
         let mut grp = [0u8; 8];
@@ -352,7 +312,7 @@ impl Cutter {
             let e = el[d as usize];
             if e != u32::MAX && !out[..k].contains(&e) {
                 out[k] = e;
-                grp[k] = find(&mut parent, d);
+                grp[k] = root[d as usize];
                 k += 1;
             }
         }

@@ -3,6 +3,7 @@
 //! element-vertex lists, then masses and anchors.
 
 use super::corners::{corner_bits, point_of_bit};
+use super::groups::{NO_ELEMENT, around, voxel_groups};
 use super::levels::level_field;
 use super::lut::Lut;
 use super::{ElementsAt, Layout, WHOLE, octant};
@@ -170,27 +171,19 @@ pub(super) fn build_from_levels(
             }
         }
     }
-    // Number the vertices in lattice order.
+    // Number the vertices in lattice order: at each marked point, one
+    // vertex per group of the voxels around it (`groups.rs`: joined through
+    // faces or by one element), groups in the order of their first voxel.
     let [lx, ly, _] = lut.lattice_dims();
     let mut marked = Vec::new();
     for idx in lut.marked_points() {
         let (x, r) = (idx as u32 % lx, idx as u32 / lx);
         marked.push([x, r % ly, r / ly]);
     }
-    let nv = marked.len();
-    let vcap = reserve(nv, opts.capacity.vertices);
-    l.position = Vec::with_capacity(vcap);
-    for (id, &p) in marked.iter().enumerate() {
-        lut.set_vertex(p, id as u32);
-        l.position.push(p);
-    }
-    drop(marked);
-
-    // Element-vertex lists (CSR), filled in vertex order so each is sorted.
-    let around = |p: [u32; 3]| {
-        let mut out = ElementsAt::default();
+    let elements_around = |p: [u32; 3]| {
+        let mut el = [NO_ELEMENT; 8];
         for d in 0..8u32 {
-            let off = [d & 1, (d >> 1) & 1, d >> 2];
+            let off = around(d);
             if (0..3).any(|a| p[a] < off[a] || p[a] - off[a] >= dims[a]) {
                 continue;
             }
@@ -199,24 +192,49 @@ pub(super) fn build_from_levels(
             if cells[vi] != EMPTY {
                 let lv = lam[vi];
                 if let Some(e) = lut.layer(lv).get(q.map(|x| x >> lv)) {
-                    out.push(e);
+                    el[d as usize] = e;
                 }
             }
         }
-        out
+        el
     };
     // One pass finds each vertex's elements; a counting sort by element
     // then lays them out.
-    let mut found = Vec::with_capacity(nv * 4);
-    let mut per_vertex = Vec::with_capacity(nv);
+    let mut positions = Vec::with_capacity(marked.len());
+    let mut found = Vec::with_capacity(marked.len() * 4);
+    let mut per_vertex = Vec::with_capacity(marked.len());
     let mut count = vec![0u32; ne + 1];
-    for &p in &l.position {
-        let at = around(p);
-        per_vertex.push(at.as_slice().len() as u8);
-        for &e in at.as_slice() {
-            found.push(e);
-            count[e as usize + 1] += 1;
+    for &p in &marked {
+        let el = elements_around(p);
+        let root = voxel_groups(&el, |_, _| true);
+        for g in 0..8u8 {
+            if el[g as usize] == NO_ELEMENT || root[g as usize] != g {
+                continue;
+            }
+            let mut at = ElementsAt::default();
+            for d in g as usize..8 {
+                if el[d] != NO_ELEMENT && root[d] == g {
+                    at.push(el[d]);
+                }
+            }
+            positions.push(p);
+            per_vertex.push(at.as_slice().len() as u8);
+            for &e in at.as_slice() {
+                found.push(e);
+                count[e as usize + 1] += 1;
+            }
         }
+    }
+    drop(marked);
+    let nv = positions.len();
+    let vcap = reserve(nv, opts.capacity.vertices);
+    l.position = Vec::with_capacity(vcap);
+    l.position.extend_from_slice(&positions);
+    drop(positions);
+    // The LUT's vertex grid names the first vertex at each point; the
+    // others at that point follow it.
+    for id in (0..nv).rev() {
+        lut.set_vertex(l.position[id], id as u32);
     }
     for e in 0..ne {
         count[e + 1] += count[e];

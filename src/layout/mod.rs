@@ -11,6 +11,10 @@
 //! - An element's vertices are the lattice points on its closed boundary
 //!   that are a corner of any element — its own or a neighbour's (hanging
 //!   vertices) — so neighbours share every vertex they touch.
+//! - A lattice point holds one vertex per group of the voxels around it:
+//!   voxels joined through faces or by being in one element
+//!   (`groups.rs`; the cutter follows the same rule). Bodies
+//!   that touch only along an edge or at a corner get a vertex each there.
 //!
 //! [`build`] makes a [`Layout`] from a voxel grid; [`validate`] checks its
 //! invariants; [`Summary`] is what `grm inspect` prints. The full voxel
@@ -19,6 +23,7 @@
 
 mod build;
 mod corners;
+pub(crate) mod groups;
 mod levels;
 pub mod lut;
 mod summary;
@@ -189,8 +194,23 @@ impl Layout {
         })
     }
 
-    /// Every element whose vertex list holds lattice point `p`: the
-    /// elements of the (up to eight) voxels around it, without repeats.
+    /// The vertices at lattice point `p`: one per group of the voxels
+    /// around it (numbered consecutively, the first is
+    /// `lut().vertex_at(p)`); empty when `p` is no vertex point.
+    pub fn vertices_at(&self, p: [u32; 3]) -> std::ops::Range<VertexId> {
+        let Some(first) = self.lut.vertex_at(p) else {
+            return 0..0;
+        };
+        let n = self.position[first as usize..]
+            .iter()
+            .take_while(|&&q| q == p)
+            .count();
+        first..first + n as VertexId
+    }
+
+    /// Every element whose vertex list holds a vertex at lattice point
+    /// `p`: the elements of the (up to eight) voxels around it, without
+    /// repeats.
     pub fn elements_at_vertex(&self, p: [u32; 3]) -> ElementsAt {
         let mut out = ElementsAt::default();
         for d in 0..8u32 {

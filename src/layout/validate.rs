@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use super::groups::{NO_ELEMENT, around, voxel_groups};
 use super::{ElementId, Layout, WHOLE};
 use crate::volume::VoxelGrid;
 
@@ -18,8 +19,11 @@ pub struct Invariants {
     /// Every voxel exposed through a face (to empty space or the grid's
     /// edge) is held by a level-0 element.
     pub surface_level0: bool,
-    /// No vertex lies on an element's closed boundary without being in its
-    /// vertex list, and every listed vertex lies on that boundary.
+    /// No vertex point lies on an element's closed boundary without one of
+    /// its vertices in the element's list, and every listed vertex lies on
+    /// that boundary; at every vertex point, the elements of one group of
+    /// the voxels around it (joined through faces or by one element) list
+    /// the same vertex there and different groups different ones.
     pub conformity: bool,
     /// The vertex masses sum to density × tissue volume (relative error
     /// at most 1e-9).
@@ -156,16 +160,19 @@ fn levels(grid: &VoxelGrid, owner: &[u8]) -> (bool, bool) {
 }
 
 /// Conformity: walk every element's boundary faces lattice point by
-/// lattice point; each point that is a vertex must be in the element's
-/// list. Then each listed vertex must lie on the boundary.
+/// lattice point; at each point that holds vertices, exactly one of them
+/// must be in the element's list. Then each listed vertex must lie on the
+/// boundary, and the vertices at each point must follow its groups.
 fn conformity(layout: &Layout) -> bool {
     for e in 0..layout.element_count() as ElementId {
         let list = layout.vertices(e);
         let mut ok = true;
         for_each_boundary_point(layout, e, |p| {
-            if let Some(v) = layout.lut.vertex_at(p) {
-                ok &= list.binary_search(&v).is_ok();
-            }
+            let listed = layout
+                .vertices_at(p)
+                .filter(|v| list.binary_search(v).is_ok())
+                .count();
+            ok &= listed == usize::from(layout.lut.vertex_at(p).is_some());
         });
         ok &= list.len() >= 8;
         // Every own corner is a vertex (and so, by the walk above, listed).
@@ -176,6 +183,57 @@ fn conformity(layout: &Layout) -> bool {
             .iter()
             .all(|&v| on_boundary(layout, e, layout.position(v)));
         if !ok {
+            return false;
+        }
+    }
+    sharing(layout)
+}
+
+/// At every vertex point, the elements of one group (`groups.rs`) list
+/// one vertex there and different groups different vertices, and every
+/// vertex at the point is some element's.
+fn sharing(layout: &Layout) -> bool {
+    let dims = layout.dims;
+    for first in 0..layout.vertex_count() as u32 {
+        let p = layout.position(first);
+        if layout.lut.vertex_at(p) != Some(first) {
+            continue;
+        }
+        let here = layout.vertices_at(p);
+        let mut el = [NO_ELEMENT; 8];
+        for d in 0..8u32 {
+            let o = around(d);
+            if (0..3).all(|a| p[a] >= o[a] && p[a] - o[a] < dims[a])
+                && let Some(e) = layout.element_at([p[0] - o[0], p[1] - o[1], p[2] - o[2]])
+            {
+                el[d as usize] = e;
+            }
+        }
+        let root = voxel_groups(&el, |_, _| true);
+        // The vertex each voxel's element has at p.
+        let mut vert = [NO_ELEMENT; 8];
+        for d in 0..8 {
+            if el[d] == NO_ELEMENT {
+                continue;
+            }
+            let list = layout.vertices(el[d]);
+            let mut mine = here.clone().filter(|v| list.binary_search(v).is_ok());
+            match (mine.next(), mine.next()) {
+                (Some(v), None) => vert[d] = v,
+                _ => return false,
+            }
+        }
+        for a in 0..8 {
+            for b in 0..a {
+                if el[a] != NO_ELEMENT
+                    && el[b] != NO_ELEMENT
+                    && (root[a] == root[b]) != (vert[a] == vert[b])
+                {
+                    return false;
+                }
+            }
+        }
+        if here.clone().any(|v| !vert.contains(&v)) {
             return false;
         }
     }
@@ -363,6 +421,66 @@ mod tests {
         l.lut.set_vertex([0, 0, 0], NONE);
         let inv = validate(&l, &g, &o.densities);
         assert!(!inv.conformity, "{inv:?}");
+    }
+
+    #[test]
+    fn conformity_catches_one_vertex_across_an_edge_contact() {
+        // Issue 13: two boxes meeting along an edge. The layout used to
+        // give the edge's points one vertex for both; the rule gives each
+        // box its own. A layout that merges them again is caught.
+        let mut g = VoxelGrid::new([12, 12, 6], 1e-3);
+        for z in 1..5 {
+            for y in 0..12 {
+                for x in 0..12 {
+                    if (x < 6) == (y < 6) {
+                        g.set([x, y, z], 1);
+                    }
+                }
+            }
+        }
+        let o = BuildOptions::plain(2);
+        let l = build(&g, &o);
+        assert!(validate(&l, &g, &o.densities).all());
+        let p = [6, 6, 3];
+        let here = l.vertices_at(p);
+        assert_eq!(here.len(), 2, "one vertex per box on the edge");
+        let mut merged = l.clone();
+        for v in merged.vert_list.iter_mut() {
+            if *v == here.start + 1 {
+                *v = here.start;
+            }
+        }
+        let inv = validate(&merged, &g, &o.densities);
+        assert!(!inv.conformity && inv.coverage, "{inv:?}");
+    }
+
+    #[test]
+    fn octants_of_one_element_meeting_along_an_edge_share_its_vertex_there() {
+        // A level-2 element of two octants that touch only along the edge
+        // x = y = 2 (the other octants empty): being one element joins
+        // them, so the edge's points keep one vertex, as in the cutter.
+        let mut g = VoxelGrid::new([4, 4, 2], 1e-3);
+        let mut lam = vec![0u8; g.len()];
+        for z in 0..2 {
+            for y in 0..4 {
+                for x in 0..4 {
+                    if (x < 2) == (y < 2) {
+                        g.set([x, y, z], 1);
+                        lam[g.index([x, y, z])] = 2;
+                    }
+                }
+            }
+        }
+        let o = BuildOptions::plain(2);
+        let l = build_from_levels(&g, &o, lam, 0);
+        assert_eq!(l.element_count(), 1);
+        assert_eq!(l.mask(0), 0b1001);
+        // The edge's ends are the element's corners (its middle is not).
+        for z in [0, 2] {
+            assert_eq!(l.vertices_at([2, 2, z]).len(), 1, "z = {z}");
+        }
+        let inv = validate(&l, &g, &o.densities);
+        assert!(inv.conformity && inv.coverage, "{inv:?}");
     }
 
     #[test]
