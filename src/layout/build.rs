@@ -3,7 +3,7 @@
 //! element-vertex lists, then masses and anchors.
 
 use super::corners::{corner_bits, point_of_bit};
-use super::groups::{NO_ELEMENT, around, voxel_groups};
+use super::groups::{NO_ELEMENT, around, face_connected, voxel_groups};
 use super::levels::level_field;
 use super::lut::Lut;
 use super::{ElementsAt, Layout, WHOLE, octant};
@@ -180,7 +180,7 @@ pub(super) fn build_from_levels(
         let (x, r) = (idx as u32 % lx, idx as u32 / lx);
         marked.push([x, r % ly, r / ly]);
     }
-    let elements_around = |p: [u32; 3]| {
+    let elements_around = |lut: &Lut, p: [u32; 3]| {
         let mut el = [NO_ELEMENT; 8];
         for d in 0..8u32 {
             let off = around(d);
@@ -199,14 +199,23 @@ pub(super) fn build_from_levels(
         el
     };
     // One pass finds each vertex's elements; a counting sort by element
-    // then lays them out.
-    let mut positions = Vec::with_capacity(marked.len());
+    // then lays them out. Almost every point has one vertex: the room
+    // reserved for them is topped up if the points have more.
+    l.position = Vec::with_capacity(reserve(marked.len(), opts.capacity.vertices));
     let mut found = Vec::with_capacity(marked.len() * 4);
     let mut per_vertex = Vec::with_capacity(marked.len());
     let mut count = vec![0u32; ne + 1];
     for &p in &marked {
-        let el = elements_around(p);
-        let root = voxel_groups(&el, |_, _| true);
+        let el = elements_around(&lut, p);
+        let occupied = (0..8).fold(0u8, |m, d| m | u8::from(el[d] != NO_ELEMENT) << d);
+        let root = if face_connected(occupied) {
+            [occupied.trailing_zeros() as u8; 8] // one group: most points
+        } else {
+            voxel_groups(&el, |_, _| true)
+        };
+        // The LUT's vertex grid names the first vertex at the point; the
+        // others there follow it.
+        lut.set_vertex(p, l.position.len() as u32);
         for g in 0..8u8 {
             if el[g as usize] == NO_ELEMENT || root[g as usize] != g {
                 continue;
@@ -217,7 +226,7 @@ pub(super) fn build_from_levels(
                     at.push(el[d]);
                 }
             }
-            positions.push(p);
+            l.position.push(p);
             per_vertex.push(at.as_slice().len() as u8);
             for &e in at.as_slice() {
                 found.push(e);
@@ -226,16 +235,9 @@ pub(super) fn build_from_levels(
         }
     }
     drop(marked);
-    let nv = positions.len();
+    let nv = l.position.len();
     let vcap = reserve(nv, opts.capacity.vertices);
-    l.position = Vec::with_capacity(vcap);
-    l.position.extend_from_slice(&positions);
-    drop(positions);
-    // The LUT's vertex grid names the first vertex at each point; the
-    // others at that point follow it.
-    for id in (0..nv).rev() {
-        lut.set_vertex(l.position[id], id as u32);
-    }
+    l.position.reserve_exact(vcap.saturating_sub(nv));
     for e in 0..ne {
         count[e + 1] += count[e];
     }

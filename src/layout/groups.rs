@@ -12,6 +12,8 @@
 //! connections" (DESIGN.md) says. Two octants of one element that meet
 //! only along an edge are joined by the element and share the vertex.
 
+use std::sync::OnceLock;
+
 /// Offset of voxel `d` (0..8) around a lattice point `p`: the voxel is
 /// at `p − around(d)`.
 #[inline]
@@ -67,6 +69,30 @@ pub(crate) fn voxel_groups(el: &[u32; 8], mut joined: impl FnMut(u32, usize) -> 
     root
 }
 
+/// True when the voxels named by `occupied` (bit `d` for voxel `d`, at
+/// least one) are one group through faces alone: then they are one group
+/// whatever their elements, and the layout's build needs no grouping.
+pub(crate) fn face_connected(occupied: u8) -> bool {
+    static TABLE: OnceLock<[bool; 256]> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [false; 256];
+        for (m, connected) in t.iter_mut().enumerate() {
+            // Distinct elements: only faces join.
+            let el = [0, 1, 2, 3, 4, 5, 6, 7].map(|d| {
+                if m & (1 << d) != 0 {
+                    d as u32
+                } else {
+                    NO_ELEMENT
+                }
+            });
+            let root = voxel_groups(&el, |_, _| true);
+            let first = m.trailing_zeros() as usize;
+            *connected = (0..8).all(|d| m & (1 << d) == 0 || root[d] == root[first.min(7)]);
+        }
+        t
+    })[occupied as usize]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -105,6 +131,16 @@ mod tests {
     fn one_element_joins_its_voxels_across_an_edge() {
         // Two octants of element 5 meeting along an edge.
         assert_eq!(groups([5, N, N, 5, N, N, N, N]).len(), 1);
+    }
+
+    #[test]
+    fn the_face_connected_table_agrees_with_the_groups() {
+        for m in 1..=255u8 {
+            let el = [0, 1, 2, 3, 4, 5, 6, 7].map(|d| if m & (1 << d) != 0 { d } else { N });
+            assert_eq!(face_connected(m), groups(el).len() == 1, "mask {m:#010b}");
+        }
+        assert!(face_connected(0xFF) && face_connected(0b0000_0011));
+        assert!(!face_connected(0b1000_0001) && !face_connected(0b0000_1001));
     }
 
     #[test]
