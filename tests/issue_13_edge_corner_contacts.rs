@@ -299,3 +299,57 @@ fn random_volumes_with_edge_and_corner_contacts_cut_by_random_blades_keep_every_
         "{n} {released} {splits}"
     );
 }
+
+/// The issue's own commands: `grm inspect` and `grm cut` on the two
+/// scenes, with a blade stroke far from the boxes.
+#[test]
+fn issue_13_grm_cut_on_boxes_meeting_along_an_edge_or_at_a_corner_exits_0() {
+    // Caught: `grm cut` printed "invariants FAIL" and exited 1 on both,
+    // while `grm inspect` exited 0.
+    let dir = tempfile::tempdir().unwrap();
+    let trajectory = dir.path().join("far.ron");
+    std::fs::write(
+        &trajectory,
+        "Trajectory(mode: Blade, tool: Capsule(radius: 0.5, half_length: 5), keyframes: [
+            (t: 0.0, position: (60, 60, 60), orientation: (0.70710678, 0.70710678, 0, 0)),
+            (t: 0.05, position: (60, 60, 50), orientation: (0.70710678, 0.70710678, 0, 0)),
+        ])",
+    )
+    .unwrap();
+    let boxes = [
+        ("edge", "(12, 12, 4)", "(20, 20, 12)"),
+        ("corner", "(12, 12, 12)", "(20, 20, 20)"),
+    ];
+    for (name, lo, hi) in boxes {
+        let scene = dir.path().join(format!("{name}.ron"));
+        std::fs::write(
+            &scene,
+            format!(
+                "Scene(volume: (voxel_size: 0.001, dims: (24, 24, 24), shapes: [
+                    Add(Box(min: (4, 4, 4), max: (12, 12, 12))),
+                    Add(Box(min: {lo}, max: {hi})),
+                ]))"
+            ),
+        )
+        .unwrap();
+        let grm = |args: &[&std::ffi::OsStr]| {
+            std::process::Command::new(env!("CARGO_BIN_EXE_grm"))
+                .args(args)
+                .output()
+                .unwrap()
+        };
+        let inspect = grm(&[std::ffi::OsStr::new("inspect"), scene.as_os_str()]);
+        assert!(inspect.status.success(), "{name}: inspect {inspect:?}");
+        let cut = grm(&[
+            std::ffi::OsStr::new("cut"),
+            scene.as_os_str(),
+            std::ffi::OsStr::new("--trajectory"),
+            trajectory.as_os_str(),
+        ]);
+        let out = String::from_utf8_lossy(&cut.stdout);
+        assert!(
+            cut.status.success() && out.contains("invariants hold"),
+            "{name}: cut {cut:?}"
+        );
+    }
+}
