@@ -1,7 +1,8 @@
 //! The multi-layer look-up table (paper §3.1): one layer per level, each
 //! indexed by aligned block, holding the element that lives in that block
 //! (or none). A voxel's element is found by probing its block on each
-//! layer; a vertex's elements are the elements of the voxels around it.
+//! layer; a point's elements are the elements of the voxels around it
+//! (each group of them with its own vertex there, see `groups.rs`).
 //! Splitting an element later touches two layers at one block each.
 
 use super::{ElementId, VertexId};
@@ -112,7 +113,9 @@ impl Lut {
             .then(|| p[0] as usize + x as usize * (p[1] as usize + y as usize * p[2] as usize))
     }
 
-    /// The vertex at lattice point `p`, if there is one.
+    /// The (first) vertex at lattice point `p`, if there is one; a point
+    /// with several groups has its other vertices right after it
+    /// ([`crate::layout::Layout::vertices_at`]).
     #[inline]
     pub fn vertex_at(&self, p: [u32; 3]) -> Option<VertexId> {
         self.lattice_index(p).and_then(|i| decode(self.vertex[i]))
