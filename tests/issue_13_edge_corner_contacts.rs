@@ -259,7 +259,8 @@ fn stroke() -> impl Strategy<Value = ([f32; 4], [f32; 3], [f32; 3], u32)> {
         })
 }
 
-/// Cases of the property test (a few seconds in the dev profile).
+/// Cases of the property test (a few seconds in the dev profile);
+/// `PROPTEST_CASES` sets another number, for a longer run.
 const CASES: u32 = 64;
 
 #[test]
@@ -267,12 +268,18 @@ fn random_volumes_with_edge_and_corner_contacts_cut_by_random_blades_keep_every_
     // Caught before the fix: `sharing` failed (at build, on the layout's
     // one vertex across a contact), and conformity, which now checks the
     // same rule on the layout, would have.
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|c| c.parse().ok());
     let config = ProptestConfig {
-        cases: CASES,
+        cases: cases.unwrap_or(CASES),
         failure_persistence: None,
         ..ProptestConfig::default()
     };
-    let mut runner = proptest::test_runner::TestRunner::new(config);
+    // A fixed seed: every run checks the same volumes, and a failure
+    // replays (the totals asserted below then cannot vary either).
+    let rng = proptest::test_runner::TestRng::deterministic_rng(config.rng_algorithm);
+    let mut runner = proptest::test_runner::TestRunner::new_with_rng(config, rng);
     let totals = std::cell::Cell::new((0u32, 0u64, 0u64));
     runner
         .run(&(contact_volume(), stroke()), |(grid, (q, a, b, ops))| {
