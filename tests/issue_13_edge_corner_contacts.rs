@@ -360,3 +360,65 @@ fn issue_13_grm_cut_on_boxes_meeting_along_an_edge_or_at_a_corner_exits_0() {
         );
     }
 }
+
+mod common;
+
+/// A thresholded smooth random field plus noise on 32³, like a segmented scan:
+/// hundreds of edge and corner contacts, coarse elements inside.
+fn scan_like(seed: u64) -> VoxelGrid {
+    let mut r = common::Rng(seed);
+    let waves: Vec<([f32; 3], f32)> = (0..6)
+        .map(|_| {
+            let k = [0, 1, 2].map(|_| (r.f() - 0.5) * 1.2);
+            (k, r.f() * std::f32::consts::TAU)
+        })
+        .collect();
+    let n = 32;
+    let mut g = VoxelGrid::new([n; 3], H);
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let p = [x, y, z].map(|c| c as f32);
+                let v: f32 = waves
+                    .iter()
+                    .map(|(k, ph)| (k[0] * p[0] + k[1] * p[1] + k[2] * p[2] + ph).sin())
+                    .sum();
+                // Noise of a voxel's size, as a scan's.
+                if v + 1.5 * (r.f() - 0.5) > 0.3 {
+                    g.set([x, y, z], 1);
+                }
+            }
+        }
+    }
+    g
+}
+
+#[test]
+fn issue_13_a_thresholded_scan_like_volume_cuts_with_every_invariant() {
+    // The issue's scan had 863 contacts; this volume has hundreds. Caught
+    // before the fix: `sharing` failed before the first tick.
+    let grid = scan_like(0x13_edc0);
+    let mut s = sim(&grid, 64);
+    let split_points = (0..s.layout.vertex_count() as u32)
+        .filter(|&v| {
+            let p = s.layout.position(v);
+            s.layout.lut().vertex_at(p) == Some(v) && s.layout.vertices_at(p).len() > 1
+        })
+        .count();
+    eprintln!(
+        "{} voxels, {} elements, {split_points} points with several vertices",
+        grid.occupied_count(),
+        s.layout.element_count()
+    );
+    assert!(split_points > 200, "{split_points} contact points");
+    assert!((1..=5).any(|l| (0..s.layout.element_count() as u32).any(|e| s.layout.level(e) == l)));
+    // Down through the middle plane y = 16.5 voxels.
+    let q = [0.5f32, 0.5, 0.5, 0.5]; // local z along x
+    run(&mut s, 220, |i| {
+        let z = (34.0 - 30.0 * (i.min(200) as f32 / 200.0)) * 1e-3;
+        (i < 210).then(|| blade([16e-3, 16.5e-3, z], q))
+    });
+    let t = s.cutter.totals();
+    eprintln!("{t:?}");
+    assert!(t.separations > 200 && t.splits > 100, "{t:?}");
+}
