@@ -78,8 +78,9 @@ impl Row {
     }
 }
 
-/// Flattens a JSON value into `out` with dotted keys (objects) and
-/// `[i]` (arrays); `null` becomes "".
+/// Flattens a JSON value into `out` with dotted keys (objects), a list of
+/// scalars as one cell (`;` between), other lists by `[i]`; `null`
+/// becomes "".
 fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>) {
     use serde_json::Value;
     match v {
@@ -92,6 +93,15 @@ fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>)
                 };
                 flatten(&key, x, out);
             }
+        }
+        // A list of names (the failed invariants) is one cell, `;`
+        // between them, so every row has the same columns.
+        Value::Array(a) if a.iter().all(|x| !x.is_object() && !x.is_array()) => {
+            let cell: Vec<String> = a
+                .iter()
+                .map(|x| x.as_str().map_or_else(|| x.to_string(), str::to_string))
+                .collect();
+            out.push((prefix.to_string(), cell.join(";")));
         }
         Value::Array(a) => {
             for (i, x) in a.iter().enumerate() {
