@@ -104,6 +104,74 @@ pub const OUT_CAPACITY: usize = 4096;
 const OUT_POLL: std::time::Duration = std::time::Duration::from_micros(200);
 /// How often the publisher thread looks for new topology subscribers.
 const TOPOLOGY_CONNECT: std::time::Duration = std::time::Duration::from_millis(10);
+/// How long a side may look unconnected (a registered tracker whose poses
+/// never come; a publisher that reaches fewer subscribers than are
+/// registered) before it is nudged, and the longest wait between nudges.
+pub const NUDGE_AFTER: std::time::Duration = std::time::Duration::from_millis(250);
+pub const NUDGE_MAX: std::time::Duration = std::time::Duration::from_secs(8);
+
+/// Makes every publisher of `factory`'s service try again the connections
+/// it could not make. iceoryx2 0.10 makes a port's connections only when
+/// it sees its service's list of peers change (`update_connections` acts
+/// on a change counter, and `send`/`receive` call it), and a connection
+/// that fails then is only logged (the default degradation action is
+/// `Warn`) and not tried again until the list next changes. A subscriber
+/// made and dropped here changes the list. Allocates: never on the loop's
+/// thread.
+pub fn nudge_publishers<P, H>(factory: &PubSubFactory<ipc::Service, P, H>)
+where
+    P: core::fmt::Debug + IceoryxSend + ?Sized + 'static,
+    H: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend,
+{
+    drop(factory.subscriber_builder().create());
+}
+
+/// The same for every subscriber of `factory`'s service: a publisher made
+/// and dropped here.
+pub fn nudge_subscribers<P, H>(factory: &PubSubFactory<ipc::Service, P, H>)
+where
+    P: core::fmt::Debug + IceoryxSend + ?Sized + 'static,
+    H: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend,
+{
+    drop(factory.publisher_builder().create());
+}
+
+/// Watches one side of a service for looking unconnected, and says when to
+/// nudge it: after [`NUDGE_AFTER`], then at doubling intervals up to
+/// [`NUDGE_MAX`] while it still looks so; a good look resets it.
+/// Allocation-free.
+#[derive(Debug, Clone, Copy)]
+pub struct Nudge {
+    since: Option<std::time::Instant>,
+    wait: std::time::Duration,
+}
+
+impl Default for Nudge {
+    fn default() -> Self {
+        Nudge {
+            since: None,
+            wait: NUDGE_AFTER,
+        }
+    }
+}
+
+impl Nudge {
+    /// `unconnected`: whether it looks unconnected now. True when it is
+    /// time to nudge.
+    pub fn check(&mut self, unconnected: bool, now: std::time::Instant) -> bool {
+        if !unconnected {
+            *self = Nudge::default();
+            return false;
+        }
+        let since = *self.since.get_or_insert(now);
+        if now.duration_since(since) < self.wait {
+            return false;
+        }
+        self.since = Some(now);
+        self.wait = (self.wait * 2).min(NUDGE_MAX);
+        true
+    }
+}
 
 /// A sample on its way from the loop to the publisher thread.
 enum Out {
@@ -136,7 +204,7 @@ struct TopologyOut {
 /// The loop's ports: its inputs, and the way out to the publisher thread.
 pub struct Ports {
     _node: Node<ipc::Service>,
-    _services: (Factory<msg::Pose>, Factory<msg::Control>),
+    services: (Factory<msg::Pose>, Factory<msg::Control>),
     pose: Subscriber<ipc::Service, msg::Pose, ()>,
     control: Subscriber<ipc::Service, msg::Control, ()>,
     out: crossbeam_channel::Sender<Out>,
@@ -147,6 +215,13 @@ pub struct Ports {
     /// A snapshot buffer whose hand-over failed, used first next time.
     spare: Option<Box<[f32]>>,
     topology: Option<TopologyOut>,
+    /// A tracker registered on the pose service whose poses do not come:
+    /// the loop's side of its connection may have failed, which iceoryx2
+    /// does not try again by itself; the publisher thread then nudges the
+    /// input services' subscribers (this thread's) with a publisher of
+    /// its own, made and dropped there.
+    pose_nudge: Nudge,
+    nudge_inputs: std::sync::Arc<std::sync::atomic::AtomicBool>,
     pub counts: IpcCounts,
 }
 
@@ -316,9 +391,21 @@ impl Ports {
         // they are ready, so that nothing the loop sends is lost to them.
         let (ready_tx, ready_rx) = crossbeam_channel::bounded(1);
         let o = opts.clone();
+        let nudge_inputs = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let nudge = nudge_inputs.clone();
         let publisher = std::thread::Builder::new()
             .name("grm-ipc-out".into())
-            .spawn(move || publish_thread(&o, max_vertices, topo_words, out_rx, free_tx, ready_tx))
+            .spawn(move || {
+                publish_thread(
+                    &o,
+                    max_vertices,
+                    topo_words,
+                    out_rx,
+                    free_tx,
+                    ready_tx,
+                    nudge,
+                )
+            })
             .context("cannot start the publisher thread")?;
         match ready_rx.recv() {
             Ok(Ok(())) => {}
@@ -327,7 +414,7 @@ impl Ports {
         }
         Ok(Ports {
             _node: node,
-            _services: (s_pose, s_control),
+            services: (s_pose, s_control),
             pose,
             control,
             out,
@@ -337,6 +424,8 @@ impl Ports {
             last_mode: msg::MODE_KEEP,
             spare: None,
             topology,
+            pose_nudge: Nudge::default(),
+            nudge_inputs,
             counts: IpcCounts::default(),
         })
     }
@@ -450,6 +539,7 @@ fn publish_thread(
     rx: crossbeam_channel::Receiver<Out>,
     free: crossbeam_channel::Sender<Box<[f32]>>,
     ready: crossbeam_channel::Sender<anyhow::Result<()>>,
+    nudge_inputs: std::sync::Arc<std::sync::atomic::AtomicBool>,
 ) -> anyhow::Result<IpcCounts> {
     // Started from the loop's thread, this one inherited its pinning and
     // SCHED_FIFO: give both up, so that it never holds the loop's CPU.
@@ -463,6 +553,7 @@ fn publish_thread(
         let s_stats = services::stats(&node, p)?;
         let s_feedback = services::feedback(&node, p)?;
         let s_snapshot = services::snapshot(&node, p)?;
+        let inputs = (services::pose(&node, p)?, services::control(&node, p)?);
         let any = |e: &dyn core::fmt::Debug| anyhow::anyhow!("{e:?}");
         let stats = s_stats.publisher_builder().create().map_err(|e| any(&e))?;
         let feedback = s_feedback
@@ -490,14 +581,14 @@ fn publish_thread(
         };
         Ok((
             node,
-            (s_stats, s_feedback, s_snapshot),
+            (s_stats, s_feedback, s_snapshot, inputs),
             stats,
             feedback,
             snapshot,
             topo,
         ))
     })();
-    let (_node, _services, stats, feedback, snapshot, topo) = match made {
+    let (_node, services, stats, feedback, snapshot, topo) = match made {
         Ok(m) => {
             let _ = ready.send(Ok(()));
             m
@@ -510,7 +601,15 @@ fn publish_thread(
     };
     let mut c = IpcCounts::default();
     let mut connected = std::time::Instant::now();
+    // Per output publisher: does it reach fewer subscribers than are
+    // registered? Then a connection failed, and it is nudged.
+    let mut nudges = [Nudge::default(); 3];
+    let short = |n: usize, subscribers: usize| n < subscribers;
     loop {
+        if nudge_inputs.swap(false, std::sync::atomic::Ordering::Relaxed) {
+            nudge_subscribers(&services.3.0);
+            nudge_subscribers(&services.3.1);
+        }
         // A subscriber that joined since the last topology gets the latest
         // (the history) once the publisher updates its connections, which
         // sending does; between topologies it is done here, every 10 ms.
@@ -529,8 +628,22 @@ fn publish_thread(
             Err(crossbeam_channel::TryRecvError::Disconnected) => break,
         };
         let sent = match o {
-            Out::Stats(r) => stats.send_copy(r).is_ok(),
-            Out::Feedback(f) => feedback.send_copy(f).is_ok(),
+            Out::Stats(r) => {
+                let n = stats.send_copy(r);
+                let subs = services.0.dynamic_config().number_of_subscribers();
+                if nudges[0].check(n.is_ok_and(|n| short(n, subs)), std::time::Instant::now()) {
+                    nudge_publishers(&services.0);
+                }
+                n.is_ok()
+            }
+            Out::Feedback(f) => {
+                let n = feedback.send_copy(f);
+                let subs = services.1.dynamic_config().number_of_subscribers();
+                if nudges[1].check(n.is_ok_and(|n| short(n, subs)), std::time::Instant::now()) {
+                    nudge_publishers(&services.1);
+                }
+                n.is_ok()
+            }
             Out::Snapshot(h, buf) => {
                 let nv = h.vertices as usize;
                 let stride = buf.len() / 6;
@@ -546,7 +659,14 @@ fn publish_thread(
                             let (v, c) = (i / 3, i % 3);
                             rest[c][v] + u[c][v]
                         });
-                        s.send().is_ok()
+                        let n = s.send();
+                        let subs = services.2.dynamic_config().number_of_subscribers();
+                        if nudges[2]
+                            .check(n.is_ok_and(|n| short(n, subs)), std::time::Instant::now())
+                        {
+                            nudge_publishers(&services.2);
+                        }
+                        n.is_ok()
                     }
                     Err(_) => false,
                 };
@@ -623,6 +743,7 @@ impl Outlet for Ports {
                 None => self.counts.unknown_commands += 1,
             }
         }
+        let mut got_pose = false;
         loop {
             let p = match self.pose.receive() {
                 Ok(Some(s)) => *s,
@@ -633,6 +754,7 @@ impl Outlet for Ports {
                 }
             };
             self.counts.poses += 1;
+            got_pose = true;
             // A mode change is a tool command; one the channel could not
             // take is tried again with the next pose.
             if p.mode != msg::MODE_KEEP
@@ -646,6 +768,13 @@ impl Outlet for Ports {
                 position: p.position,
                 orientation: p.orientation,
             });
+        }
+        // A tracker registered whose poses do not come: the publisher
+        // thread nudges this thread's subscribers (allocation-free here).
+        let silent = !got_pose && self.services.0.dynamic_config().number_of_publishers() > 0;
+        if self.pose_nudge.check(silent, std::time::Instant::now()) {
+            self.nudge_inputs
+                .store(true, std::sync::atomic::Ordering::Relaxed);
         }
     }
 
