@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use grm::config::trajectory;
 use grm::cut::ToolMode;
 use grm::ipc::{self, msg};
+use iceoryx2::service::port_factory::PortFactory as _;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -85,11 +86,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (mut seq, mut received, mut contact_ticks) = (0u64, 0u64, 0u64);
     let (mut max_force, mut last_print) = (0f64, Instant::now());
     let mut next = t0;
+    // iceoryx2 0.10 makes a connection only when it sees the other side's
+    // list of ports change, and a failed one is only logged: a pose
+    // publisher that reaches fewer subscribers than are registered, or
+    // feedback that does not come although the loop's publisher is there,
+    // is nudged (a port made and dropped on the service makes its ports
+    // try again), after 250 ms and then at doubling waits.
+    let (mut pose_nudge, mut feedback_nudge) = (ipc::Nudge::default(), ipc::Nudge::default());
+    let (mut send_errors, mut receive_errors, mut nudges) = (0u64, 0u64, 0u64);
     while t0.elapsed().as_secs_f64() < seconds {
         let t = t0.elapsed().as_secs_f64() * args.time_scale;
         let (p, q) = traj.pose_at(t);
         seq += 1;
-        let _ = pose.send_copy(msg::Pose {
+        let sent = pose.send_copy(msg::Pose {
             seq,
             timestamp_ns: t0.elapsed().as_nanos() as u64,
             position: p,
@@ -97,7 +106,34 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             mode: mode_code(traj.mode),
             ..msg::Pose::default()
         });
-        while let Ok(Some(f)) = feedback.receive() {
+        let short = match sent {
+            Ok(n) => n < s_pose.dynamic_config().number_of_subscribers(),
+            Err(e) => {
+                if send_errors == 0 {
+                    eprintln!("track: sending a pose failed: {e:?}");
+                }
+                send_errors += 1;
+                false
+            }
+        };
+        if pose_nudge.check(short, Instant::now()) {
+            ipc::nudge_publishers(&s_pose);
+            nudges += 1;
+        }
+        let mut got = false;
+        loop {
+            let f = match feedback.receive() {
+                Ok(Some(f)) => f,
+                Ok(None) => break,
+                Err(e) => {
+                    if receive_errors == 0 {
+                        eprintln!("track: receiving feedback failed: {e:?}");
+                    }
+                    receive_errors += 1;
+                    break;
+                }
+            };
+            got = true;
             received += 1;
             let m = f.force.iter().map(|x| x * x).sum::<f64>().sqrt();
             if f.contacts > 0 {
@@ -112,6 +148,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 );
             }
         }
+        let silent = !got && s_feedback.dynamic_config().number_of_publishers() > 0;
+        if feedback_nudge.check(silent, Instant::now()) {
+            ipc::nudge_subscribers(&s_feedback);
+            nudges += 1;
+        }
         next += period;
         let now = Instant::now();
         if next > now {
@@ -120,6 +161,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             next = now;
         }
     }
+    eprintln!("track: {send_errors} send errors, {receive_errors} receive errors, {nudges} nudges");
     println!(
         "track: {seq} poses sent; {received} feedback samples, {contact_ticks} in contact, largest |F| {max_force:.4} N"
     );
