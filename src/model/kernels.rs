@@ -19,15 +19,90 @@ fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
     if FMA { a.mul_add(b, c) } else { a * b + c }
 }
 
+/// A version of the kernels: the results of a step differ between them in
+/// the last bits (fused multiply-adds round once), so a state hash is per
+/// kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// Plain Rust, no fused multiply-add: runs everywhere.
+    Portable,
+    /// AVX2 and FMA (x86-64).
+    Avx2Fma,
+    /// AVX2 and FMA, phase (a) with AVX-512F and VL's 32 registers.
+    Avx512Vl,
+}
+
+impl Kernel {
+    /// Every version, portable first.
+    pub const ALL: [Kernel; 3] = [Kernel::Portable, Kernel::Avx2Fma, Kernel::Avx512Vl];
+
+    /// Its name: `portable`, `avx2-fma`, `avx512vl`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Portable => "portable",
+            Kernel::Avx2Fma => "avx2-fma",
+            Kernel::Avx512Vl => "avx512vl",
+        }
+    }
+
+    /// True when this processor can run it (checked once).
+    pub fn available(self) -> bool {
+        match self {
+            Kernel::Portable => true,
+            Kernel::Avx2Fma => have_avx2_fma(),
+            Kernel::Avx512Vl => have_avx2_fma() && have_avx512vl(),
+        }
+    }
+}
+
+/// 0: the best available; otherwise 1 + the forced kernel's index.
+static FORCED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// The version every step of this process runs: the best this processor
+/// has, unless [`force_kernel`] chose another.
+pub fn kernel() -> Kernel {
+    match FORCED.load(std::sync::atomic::Ordering::Relaxed) {
+        0 => {
+            if Kernel::Avx512Vl.available() {
+                Kernel::Avx512Vl
+            } else if Kernel::Avx2Fma.available() {
+                Kernel::Avx2Fma
+            } else {
+                Kernel::Portable
+            }
+        }
+        i => Kernel::ALL[i as usize - 1],
+    }
+}
+
+/// Makes every step of this process run `k` (`None`: the best available
+/// again), for tests that compare kernels or hold one to its golden state
+/// hash. Returns false, changing nothing, when the processor cannot run it.
+pub fn force_kernel(k: Option<Kernel>) -> bool {
+    let v = match k {
+        None => 0,
+        Some(k) if k.available() => 1 + Kernel::ALL.iter().position(|&x| x == k).unwrap() as u8,
+        Some(_) => return false,
+    };
+    FORCED.store(v, std::sync::atomic::Ordering::Relaxed);
+    true
+}
+
 /// True when AVX-512F and VL can run here too (checked once).
-#[cfg(target_arch = "x86_64")]
 fn have_avx512vl() -> bool {
-    use std::sync::OnceLock;
-    static HAVE: OnceLock<bool> = OnceLock::new();
-    *HAVE.get_or_init(|| {
-        std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-    })
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::sync::OnceLock;
+        static HAVE: OnceLock<bool> = OnceLock::new();
+        *HAVE.get_or_init(|| {
+            std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// True when the AVX2 + FMA versions can run here (checked once).
@@ -83,16 +158,13 @@ pub(crate) fn elastic_batches(
     range: std::ops::Range<usize>,
 ) -> usize {
     #[cfg(target_arch = "x86_64")]
-    if have_avx2_fma() {
-        // SAFETY: the processor has AVX2 and FMA (checked above), and
-        // AVX-512F and VL for the second.
-        return unsafe {
-            if have_avx512vl() {
-                elastic_avx512vl(model, state, ws, range)
-            } else {
-                elastic_avx2(model, state, ws, range)
-            }
-        };
+    match kernel() {
+        // SAFETY: `kernel()` names a version only where the processor has
+        // its features (`Kernel::available`).
+        Kernel::Avx512Vl => return unsafe { elastic_avx512vl(model, state, ws, range) },
+        // SAFETY: as above, AVX2 and FMA.
+        Kernel::Avx2Fma => return unsafe { elastic_avx2(model, state, ws, range) },
+        Kernel::Portable => {}
     }
     elastic_body::<false>(model, state, ws, range)
 }
@@ -592,8 +664,9 @@ pub fn update(model: &Model, state: &mut State, ws: &Workspace) -> usize {
 /// Phase (d) for a state and workspace already checked (by `step`).
 pub(crate) fn update_checked(model: &Model, state: &mut State, ws: &Workspace) -> usize {
     #[cfg(target_arch = "x86_64")]
-    if have_avx2_fma() {
-        // SAFETY: the processor has AVX2 and FMA (checked above).
+    if kernel() != Kernel::Portable {
+        // SAFETY: a kernel other than the portable one is chosen only where
+        // the processor has AVX2 and FMA (`Kernel::available`).
         return unsafe { update_avx2(model, state, ws) };
     }
     update_body::<false>(model, state, ws)

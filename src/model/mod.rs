@@ -38,6 +38,7 @@ mod tool;
 
 pub use build::ModelError;
 pub use edit::{Full, LaneRef, RestElement};
+pub use kernels::{Kernel, force_kernel, kernel};
 pub use params::{Mode, Params};
 pub use step::{PhaseClock, Phases, StepReport, WallClock, step};
 pub use tool::{Feedback, Tool, ToolShape};
