@@ -4,7 +4,7 @@
 //! allocated. `docs/config.md` lists them.
 //!
 //! Whole numbers are `(lo, hi)`, inclusive; reals are `(lo, lo excluded,
-//! hi)`, as [`super::check::Ctx::int`] and [`super::check::Ctx::range`]
+//! hi)`, as the checks `Ctx::int` and `Ctx::range` (`config/check.rs`)
 //! take them.
 
 use super::check::num;

@@ -55,7 +55,9 @@ mod run;
 mod sim;
 pub mod stats;
 
-pub use input::{COMMAND_CAPACITY, Command, Controls, Inputs, POSE_CAPACITY, Pose, channels};
+pub use input::{
+    COMMAND_CAPACITY, Command, Controls, Inputs, POSE_CAPACITY, Pose, UNIT_TOLERANCE, channels,
+};
 pub use params::{Costs, RtParams};
 pub use report::{InvariantsReport, Report, Scheduling};
 pub use run::{FIFO_PRIORITY, RunOptions, apply_scheduling, cpu_count, pin_to_cpus, replay, run};
