@@ -142,7 +142,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             max_force = max_force.max(m);
             if last_print.elapsed() >= Duration::from_secs(1) {
                 last_print = Instant::now();
-                println!(
+                say!(
                     "tick {} force ({:+.4}, {:+.4}, {:+.4}) N, |F| {m:.4} N, {} contacts",
                     f.tick, f.force[0], f.force[1], f.force[2], f.contacts
                 );
@@ -162,7 +162,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
     eprintln!("track: {send_errors} send errors, {receive_errors} receive errors, {nudges} nudges");
-    println!(
+    say!(
         "track: {seq} poses sent; {received} feedback samples, {contact_ticks} in contact, largest |F| {max_force:.4} N"
     );
     Ok(ExitCode::SUCCESS)
