@@ -256,9 +256,12 @@ fn issue_13_every_tracker_process_that_attaches_moves_the_tool_and_gets_feedback
             ),
         )
         .unwrap();
+        // Each tracker runs until the viewer has seen it move the tool (or
+        // the deadline), then is stopped as a user would (SIGTERM), so a
+        // loaded machine's slow start-up cannot end it first.
         let mut tracker = if k < rust {
             grm(&[
-                &["track", "--trajectory", &traj, "--seconds", "1.0"][..],
+                &["track", "--trajectory", &traj, "--seconds", "120"][..],
                 &ipc[..],
             ]
             .concat())
@@ -270,7 +273,7 @@ fn issue_13_every_tracker_process_that_attaches_moves_the_tool_and_gets_feedback
                     "--trajectory",
                     &traj,
                     "--seconds",
-                    "1.0",
+                    "120",
                 ])
                 .args(ipc)
                 .stdout(Stdio::piped())
@@ -280,12 +283,17 @@ fn issue_13_every_tracker_process_that_attaches_moves_the_tool_and_gets_feedback
         let mut child = tracker.spawn().unwrap();
         let mut moved = false;
         // Watch the snapshots while the tracker runs.
-        while child.try_wait().unwrap().is_none() {
+        let t0 = std::time::Instant::now();
+        while !moved && t0.elapsed() < DEADLINE && child.try_wait().unwrap().is_none() {
             while let Ok(Some(s)) = snapshots.receive() {
                 moved |= s.user_header().tool_position == p;
             }
             std::thread::sleep(Duration::from_millis(2));
         }
+        // A moment more for its feedback, then stop it.
+        std::thread::sleep(Duration::from_millis(300));
+        // SAFETY: sends SIGTERM to the child we spawned.
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
         let (out, err) = procs::finish(child, "a tracker");
         let n = feedback_samples(&out);
         if !(moved && n > 0) {

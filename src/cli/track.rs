@@ -94,7 +94,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // try again), after 250 ms and then at doubling waits.
     let (mut pose_nudge, mut feedback_nudge) = (ipc::Nudge::default(), ipc::Nudge::default());
     let (mut send_errors, mut receive_errors, mut nudges) = (0u64, 0u64, 0u64);
-    while t0.elapsed().as_secs_f64() < seconds {
+    // Ctrl-C or SIGTERM ends it early, with its summary.
+    let stop = super::output::stop_on_signals()?;
+    while t0.elapsed().as_secs_f64() < seconds && !stop.load(std::sync::atomic::Ordering::Relaxed) {
         let t = t0.elapsed().as_secs_f64() * args.time_scale;
         let (p, q) = traj.pose_at(t);
         seq += 1;
@@ -144,7 +146,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 last_print = Instant::now();
                 say!(
                     "tick {} force ({:+.4}, {:+.4}, {:+.4}) N, |F| {m:.4} N, {} contacts",
-                    f.tick, f.force[0], f.force[1], f.force[2], f.contacts
+                    f.tick,
+                    f.force[0],
+                    f.force[1],
+                    f.force[2],
+                    f.contacts
                 );
             }
         }

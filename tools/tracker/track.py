@@ -16,6 +16,7 @@ import argparse
 import ctypes
 import math
 import re
+import signal
 import sys
 import time
 
@@ -161,7 +162,11 @@ def main():
     max_force = 0.0
     last_print = t0
     nxt = t0
-    while time.monotonic() - t0 < seconds:
+    # Ctrl-C or SIGTERM ends it early, with its summary.
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
+    while time.monotonic() - t0 < seconds and not stop:
         now = time.monotonic()
         p, q = pose_at(frames, (now - t0) * a.time_scale)
         seq += 1
