@@ -15,6 +15,8 @@
 //!   and the amortized two-scan reconstruction under a work budget.
 //! - [`ipc`]: shared memory (iceoryx2) — the loop's streams out and its
 //!   inputs in, for other processes.
+//! - [`fixed`], [`sum`]: foundations — reserved room that cannot
+//!   reallocate ([`fixed::FixedVec`]), compensated summation.
 //! - [`rt`]: the real-time loop — fixed rate, deadline budget and its
 //!   planner, per-tick stats, the virtual clock, record and replay.
 //!
@@ -37,6 +39,7 @@
 
 pub mod config;
 pub mod cut;
+pub mod fixed;
 pub mod ipc;
 pub mod layout;
 pub mod model;

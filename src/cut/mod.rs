@@ -37,6 +37,7 @@ pub mod surface;
 mod topo;
 
 use crate::config::{Anchor, Material};
+use crate::fixed::FixedVec;
 use crate::layout::Layout;
 use crate::model::{Full, LaneRef, Model, PhaseClock, State, StepReport, Tool, Workspace};
 
@@ -198,29 +199,29 @@ pub struct Cutter {
     pub(crate) materials: Vec<Material>,
     pub(crate) anchors: Vec<Anchor>,
     // Elements.
-    pub(crate) level: Vec<u8>,
-    pub(crate) mask: Vec<u8>,
-    pub(crate) block: Vec<[u32; 3]>,
-    pub(crate) material: Vec<u8>,
-    pub(crate) mass: Vec<f64>,
-    pub(crate) alive: Vec<bool>,
+    pub(crate) level: FixedVec<u8>,
+    pub(crate) mask: FixedVec<u8>,
+    pub(crate) block: FixedVec<[u32; 3]>,
+    pub(crate) material: FixedVec<u8>,
+    pub(crate) mass: FixedVec<f64>,
+    pub(crate) alive: FixedVec<bool>,
     /// How many of `alive` are true.
     pub(crate) alive_count: usize,
-    pub(crate) home: Vec<Home>,
+    pub(crate) home: FixedVec<Home>,
     /// Element `e`'s vertices: `vpool[vstart[e]..vstart[e] + vlen[e]]`,
     /// room up to `vroom[e]` entries.
-    pub(crate) vstart: Vec<u32>,
-    pub(crate) vlen: Vec<u32>,
-    pub(crate) vroom: Vec<u32>,
-    pub(crate) vpool: Vec<u32>,
+    pub(crate) vstart: FixedVec<u32>,
+    pub(crate) vlen: FixedVec<u32>,
+    pub(crate) vroom: FixedVec<u32>,
+    pub(crate) vpool: FixedVec<u32>,
     // Vertices (model indices).
-    pub(crate) vlattice: Vec<[u32; 3]>,
-    pub(crate) fixed: Vec<bool>,
+    pub(crate) vlattice: FixedVec<[u32; 3]>,
+    pub(crate) fixed: FixedVec<bool>,
     // Queues and scratch.
     pub(crate) queue: refine::Queue,
-    pub(crate) dirty: Vec<u32>,
+    pub(crate) dirty: FixedVec<u32>,
     pub(crate) is_dirty: Vec<bool>,
-    pub(crate) touched_points: Vec<u32>,
+    pub(crate) touched_points: FixedVec<u32>,
     pub(crate) point_stamp: Vec<u32>,
     pub(crate) stamp: u32,
     pub(crate) momentum: topo::MomentumLedger,
@@ -230,7 +231,7 @@ pub struct Cutter {
     /// Deformed voxel centres of the blade's box, each computed once
     /// (reserved for [`BLADE_BOX`] voxels; a larger box computes them as
     /// it goes).
-    pub(crate) blade_centres: Vec<[f64; 3]>,
+    pub(crate) blade_centres: FixedVec<[f64; 3]>,
     /// Per element: the sweep round its mean displacement was last
     /// computed in, and that mean (so a coarse element's is computed once
     /// per sweep, not once per voxel).
@@ -241,10 +242,6 @@ pub struct Cutter {
     pub(crate) totals: CutTotals,
     pub(crate) stopped: bool,
     pub(crate) total_mass: f64,
-    /// Room reserved for elements and for the vertex-list pool (what the
-    /// topology's buffers are sized from; a clone's `Vec` capacities may
-    /// be smaller).
-    pub(crate) rooms: (usize, usize),
 }
 
 /// Where an element is in the model.
@@ -263,7 +260,7 @@ pub(crate) enum Home {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Grasp {
     pub active: bool,
-    pub held: Vec<(u32, [f32; 3])>,
+    pub held: FixedVec<(u32, [f32; 3])>,
 }
 
 /// Vertices a grasp may hold.
@@ -466,8 +463,8 @@ impl Cutter {
         let full = if model.vertex_capacity() - model.vertex_count() < HEADROOM_VERTICES {
             Some(Full::Vertices)
         } else if !model.has_room(HEADROOM_LIST)
-            || self.vpool.capacity() - self.vpool.len() < HEADROOM_LIST
-            || self.level.capacity() - self.level.len() < 16
+            || self.vpool.room() < HEADROOM_LIST
+            || self.level.room() < 16
         {
             Some(Full::Elements)
         } else {
@@ -513,13 +510,16 @@ impl Cutter {
             let r2 = tool.shape.radius().powi(2);
             let (a, b) = tool.segment();
             for v in 0..model.vertex_count() {
-                if model.is_fixed(v) || self.grasp.held.len() >= GRASP_CAPACITY {
+                if model.is_fixed(v) {
                     continue;
                 }
                 let x = state.position(model, v);
                 if separate::dist2_to_segment(x, a, b) < r2 {
                     let d = [0, 1, 2].map(|k| x[k] - tool.position[k]);
-                    self.grasp.held.push((v as u32, rot(qc, d)));
+                    // A full grasp holds what it has.
+                    if self.grasp.held.try_push((v as u32, rot(qc, d))).is_err() {
+                        break;
+                    }
                 }
             }
         }

@@ -26,8 +26,9 @@
 use std::collections::VecDeque;
 
 use super::{CutReport, Cutter};
+use crate::fixed::FixedVec;
 use crate::layout::WHOLE;
-use crate::model::{Model, PhaseClock, State};
+use crate::model::{Full, Model, PhaseClock, State};
 
 /// Elements waiting, one FIFO per level.
 #[derive(Debug, Clone, Default)]
@@ -109,16 +110,17 @@ const TEMP_POINTS: usize = 1 << 16;
 /// Reserved scratch of a cycle.
 #[derive(Debug, Clone)]
 pub(crate) struct Scratch {
-    selected: Vec<Selected>,
+    /// Room for every element (each is selected at most once a cycle).
+    selected: FixedVec<Selected>,
     /// Temporary midpoints (point indices) that were not vertex points.
-    temp: Vec<u32>,
+    temp: FixedVec<u32>,
 }
 
 impl Scratch {
     pub fn new(elements: usize) -> Self {
         Self {
-            selected: Vec::with_capacity(elements),
-            temp: Vec::with_capacity(TEMP_POINTS),
+            selected: FixedVec::with_capacity(elements),
+            temp: FixedVec::with_capacity(TEMP_POINTS),
         }
     }
 }
@@ -163,7 +165,7 @@ impl Cutter {
                 // (`TEMP_POINTS / 27` elements); what is left waits.
                 if c.ops >= budget.ops
                     || late
-                    || self.scratch.temp.len() + 27 > self.scratch.temp.capacity()
+                    || self.scratch.temp.room() < 27
                     || !self.room_for_one(model, c)
                 {
                     break 'levels;
@@ -176,7 +178,11 @@ impl Cutter {
                     continue;
                 }
                 c.ops += 1;
-                self.phase1(model, state, e, c);
+                // `room_for_one` made sure of the room phase 1 takes.
+                if let Err(full) = self.phase1(model, state, e, c) {
+                    self.out_of_room(full, c);
+                    break 'levels;
+                }
             }
         }
         // Phase 2.
@@ -199,7 +205,13 @@ impl Cutter {
     }
 
     /// Phase 1 for element `e`: midpoints, then children.
-    fn phase1(&mut self, model: &Model, state: &State, e: u32, c: &mut CutReport) {
+    fn phase1(
+        &mut self,
+        model: &Model,
+        state: &State,
+        e: u32,
+        c: &mut CutReport,
+    ) -> Result<(), Full> {
         let ei = e as usize;
         let l = self.level[ei] as u32;
         let h = 1u32 << (l - 1);
@@ -212,7 +224,11 @@ impl Cutter {
             if (0..3).all(|a| p[a] < self.lattice[a]) {
                 let i = self.point_index(p);
                 if !self.point[i] {
-                    self.scratch.temp.push(i as u32);
+                    // Room for 27 was checked before the operation.
+                    self.scratch
+                        .temp
+                        .try_push(i as u32)
+                        .map_err(|_| Full::Elements)?;
                 }
             }
         }
@@ -231,7 +247,7 @@ impl Cutter {
         }
         if chosen == 0 {
             self.scratch.temp.truncate(t_start);
-            return;
+            return Ok(());
         }
         let fit = self.fit(state, e);
         let rot = model.lane_rotation(state, self.placed(e));
@@ -242,21 +258,10 @@ impl Cutter {
             if chosen & (1 << o) == 0 {
                 continue;
             }
-            let id = self.level.len() as u32;
             let cb = [0, 1, 2].map(|a| (self.block[ei][a] << 1) + octant_offset(o)[a]);
             let m = self.mass[ei] * child_vox as f64 / pvox;
             given += m;
-            self.level.push(l as u8 - 1);
-            self.mask.push(WHOLE);
-            self.block.push(cb);
-            self.material.push(self.material[ei]);
-            self.mass.push(m);
-            self.alive.push(true);
-            self.alive_count += 1;
-            self.home.push(super::Home::New(rot));
-            self.vstart.push(self.vpool.len() as u32);
-            self.vlen.push(0);
-            self.vroom.push(0);
+            let id = self.push_element(l as u8 - 1, cb, self.material[ei], m, rot)?;
             self.lut.layer_mut(l as u8 - 1).set(cb, id);
             // Children wait for the next cycle.
             self.queue.push(id, l as u8 - 1);
@@ -273,13 +278,48 @@ impl Cutter {
                 self.queue_neighbours(lo, h, l as u8 + 1);
             }
         }
-        self.scratch.selected.push(Selected {
-            e,
-            chosen,
-            old_mask: mask,
-            fit,
-            temp: (t_start as u32, self.scratch.temp.len() as u32),
-        });
+        self.scratch
+            .selected
+            .try_push(Selected {
+                e,
+                chosen,
+                old_mask: mask,
+                fit,
+                temp: (t_start as u32, self.scratch.temp.len() as u32),
+            })
+            .map_err(|_| Full::Elements)
+    }
+
+    /// A new whole element of level `l` in block `block`, with no
+    /// vertices yet and not yet in the model; returns its id.
+    fn push_element(
+        &mut self,
+        l: u8,
+        block: [u32; 3],
+        material: u8,
+        mass: f64,
+        rotation: [f32; 4],
+    ) -> Result<u32, Full> {
+        let id = self.level.len() as u32;
+        // Every per-element list has the same length and room: when the
+        // first takes the element, all do.
+        let full = |_| Full::Elements;
+        self.level.try_push(l).map_err(full)?;
+        self.mask.try_push(WHOLE).map_err(full)?;
+        self.block.try_push(block).map_err(full)?;
+        self.material.try_push(material).map_err(full)?;
+        self.mass.try_push(mass).map_err(full)?;
+        self.alive.try_push(true).map_err(full)?;
+        self.home
+            .try_push(super::Home::New(rotation))
+            .map_err(full)?;
+        self.vstart
+            .try_push(self.vpool.len() as u32)
+            .map_err(full)?;
+        self.vlen.try_push(0).map_err(full)?;
+        self.vroom.try_push(0).map_err(full)?;
+        self.alive_count += 1;
+        Ok(id)
     }
 
     /// True when a lattice point of the closed box `[lo, lo + size]` is a
@@ -462,11 +502,11 @@ impl Cutter {
             if left != 0 && self.holds_around(s.e, p) {
                 i += 1;
             } else {
-                self.momentum.touch(model, state, v);
+                self.momentum.touch(model, state, v)?;
                 self.remove_vertex_at(s.e, i);
             }
         }
-        self.mark_dirty(s.e);
+        self.mark_dirty(s.e)?;
         // The new points, then every other vertex point on the children's
         // closed boundaries, each shared by the elements around it, by
         // group; each point once, though siblings share faces.

@@ -191,8 +191,8 @@ impl Cutter {
             self.rel_point[pi] = true;
             // Each point at most once a round: the list's room (one per
             // lattice point) always suffices.
-            if self.first_visit(pi) {
-                self.touched_points.push(pi as u32);
+            if self.first_visit(pi) && self.touched_points.try_push(pi as u32).is_err() {
+                self.out_of_room(crate::model::Full::Vertices, c);
             }
         }
     }
@@ -378,7 +378,7 @@ impl Cutter {
         // Each voxel's deformed centre once: the box's centres first (when
         // the box fits the scratch), then the dual edges out of each voxel.
         let n = [0, 1, 2].map(|k| (v1[k] - v0[k]) as usize);
-        let cached = n[0] * n[1] * n[2] <= self.blade_centres.capacity();
+        let mut cached = n[0] * n[1] * n[2] <= self.blade_centres.capacity();
         self.blade_centres.clear();
         if cached {
             self.sweep_round = self.sweep_round.wrapping_add(1);
@@ -399,7 +399,7 @@ impl Cutter {
                                 [0, 1, 2].map(|k| rest[k] + u[k])
                             }
                         };
-                        self.blade_centres.push(c);
+                        cached &= self.blade_centres.try_push(c).is_ok();
                     }
                 }
             }

@@ -154,7 +154,7 @@ impl TopologyScan {
     /// every element and vertex list `cutter` can hold, and for
     /// `face_room` faces.
     pub fn new(cutter: &Cutter, face_room: usize) -> Self {
-        let (elements, pool) = cutter.rooms;
+        let (elements, pool) = (cutter.level.capacity(), cutter.vpool.capacity());
         let element_room =
             ELEMENT_WORDS * elements.max(cutter.level.len()) + pool.max(cutter.vpool.len());
         TopologyScan {

@@ -6,6 +6,7 @@
 
 use super::{CutParams, Cutter, Grasp, Home, refine};
 use crate::config::{Anchor, Material};
+use crate::fixed::FixedVec;
 use crate::layout::groups::{around, voxel_groups};
 use crate::layout::{Layout, octant};
 use crate::model::{Full, Model, RestElement, State};
@@ -14,7 +15,7 @@ use crate::model::{Full, Model, RestElement, State};
 /// that the change can be undone exactly afterwards.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct MomentumLedger {
-    pub vertices: Vec<u32>,
+    pub vertices: FixedVec<u32>,
     pub stamp: Vec<u32>,
     pub epoch: u32,
     pub before: [f64; 3],
@@ -31,18 +32,20 @@ impl MomentumLedger {
         self.before = [0.0; 3];
     }
 
-    /// Notes vertex `v` (its momentum now) unless already noted.
-    pub fn touch(&mut self, model: &Model, state: &State, v: u32) {
+    /// Notes vertex `v` (its momentum now) unless already noted (so the
+    /// list, with room for every vertex, never runs out).
+    pub fn touch(&mut self, model: &Model, state: &State, v: u32) -> Result<(), Full> {
         let i = v as usize;
         if self.stamp[i] == self.epoch {
-            return;
+            return Ok(());
         }
+        self.vertices.try_push(v).map_err(|_| Full::Vertices)?;
         self.stamp[i] = self.epoch;
-        self.vertices.push(v);
         let m = model.vertex_mass(i) as f64;
         for c in 0..3 {
             self.before[c] += m * state.v[c][i] as f64;
         }
+        Ok(())
     }
 }
 
@@ -96,45 +99,30 @@ pub(super) fn build(
     for mv in 0..nv {
         model_of[model.layout_vertex(mv) as usize] = mv as u32;
     }
-    let mut vlattice = Vec::with_capacity(vcap);
-    let mut fixed = Vec::with_capacity(vcap);
-    for mv in 0..nv {
-        let lv = model.layout_vertex(mv);
-        vlattice.push(layout.position(lv));
-        fixed.push(layout.is_fixed(lv));
-    }
+    let vertices = (0..nv).map(|mv| model.layout_vertex(mv));
+    let vlattice = FixedVec::from_vec(vertices.clone().map(|v| layout.position(v)).collect(), vcap);
+    let fixed = FixedVec::from_vec(vertices.map(|v| layout.is_fixed(v)).collect(), vcap);
 
-    let mut home = Vec::with_capacity(ecap);
-    home.resize(ne, Home::Retired);
+    let mut home = vec![Home::Retired; ne];
     for (e, at) in model.lanes() {
         home[e as usize] = Home::Placed(at);
     }
 
     let pairs: usize = (0..ne as u32).map(|e| layout.vertices(e).len()).sum();
     let vpool_room = 2 * pairs + (ecap - ne) * 24 + 4096;
-    let mut vpool = Vec::with_capacity(vpool_room);
-    let mut vstart = Vec::with_capacity(ecap);
-    let mut vlen = Vec::with_capacity(ecap);
+    let mut vpool = Vec::with_capacity(pairs);
+    let mut vstart = Vec::with_capacity(ne);
+    let mut vlen = Vec::with_capacity(ne);
     for e in 0..ne as u32 {
         vstart.push(vpool.len() as u32);
         vlen.push(layout.vertices(e).len() as u32);
         vpool.extend(layout.vertices(e).iter().map(|&v| model_of[v as usize]));
     }
-    let mut vroom = Vec::with_capacity(ecap);
-    vroom.extend_from_slice(&vlen);
+    let vroom = FixedVec::from_vec(vlen.clone(), ecap);
 
-    let with_cap = |v: Vec<u8>| {
-        let mut v = v;
-        v.reserve_exact(ecap - ne);
-        v
-    };
-    let mut block = Vec::with_capacity(ecap);
-    block.extend((0..ne as u32).map(|e| layout.block(e)));
-    let mut mass = Vec::with_capacity(ecap);
-    mass.extend((0..ne as u32).map(|e| layout.element_mass(e)));
+    let elements = || 0..ne as u32;
+    let mass: Vec<f64> = elements().map(|e| layout.element_mass(e)).collect();
     let total_mass = crate::sum::compensated(mass.iter().copied());
-    let mut alive = Vec::with_capacity(ecap);
-    alive.resize(ne, true);
 
     Cutter {
         params,
@@ -150,28 +138,29 @@ pub(super) fn build(
         lut: layout.lut().clone(),
         materials: materials.to_vec(),
         anchors: anchors.to_vec(),
-        level: with_cap((0..ne as u32).map(|e| layout.level(e)).collect()),
-        mask: with_cap((0..ne as u32).map(|e| layout.mask(e)).collect()),
-        block,
-        material: with_cap((0..ne as u32).map(|e| layout.material(e)).collect()),
-        mass,
-        alive,
+        // Per element, with room for the elements reconstruction makes.
+        level: FixedVec::from_vec(elements().map(|e| layout.level(e)).collect(), ecap),
+        mask: FixedVec::from_vec(elements().map(|e| layout.mask(e)).collect(), ecap),
+        block: FixedVec::from_vec(elements().map(|e| layout.block(e)).collect(), ecap),
+        material: FixedVec::from_vec(elements().map(|e| layout.material(e)).collect(), ecap),
+        mass: FixedVec::from_vec(mass, ecap),
+        alive: FixedVec::from_vec(vec![true; ne], ecap),
         alive_count: ne,
-        home,
-        vstart,
-        vlen,
+        home: FixedVec::from_vec(home, ecap),
+        vstart: FixedVec::from_vec(vstart, ecap),
+        vlen: FixedVec::from_vec(vlen, ecap),
         vroom,
-        vpool,
+        vpool: FixedVec::from_vec(vpool, vpool_room),
         vlattice,
         fixed,
         queue: refine::Queue::new(layout.max_level(), ecap),
-        dirty: Vec::with_capacity(ecap),
+        dirty: FixedVec::with_capacity(ecap),
         is_dirty: vec![false; ecap],
-        touched_points: Vec::with_capacity(npts),
+        touched_points: FixedVec::with_capacity(npts),
         point_stamp: vec![0; npts],
         stamp: 0,
         momentum: MomentumLedger {
-            vertices: Vec::with_capacity(vcap),
+            vertices: FixedVec::with_capacity(vcap),
             stamp: vec![0; vcap + 1],
             epoch: 0,
             before: [0.0; 3],
@@ -179,18 +168,17 @@ pub(super) fn build(
         scratch: refine::Scratch::new(ecap),
         sweep_batch: 0,
         blade_prev: None,
-        blade_centres: Vec::with_capacity(super::BLADE_BOX),
+        blade_centres: FixedVec::with_capacity(super::BLADE_BOX),
         mean_round: vec![0; ecap],
         mean_u: vec![[0.0; 3]; ecap],
         sweep_round: 0,
         grasp: Grasp {
             active: false,
-            held: Vec::with_capacity(super::GRASP_CAPACITY),
+            held: FixedVec::with_capacity(super::GRASP_CAPACITY),
         },
         totals: Default::default(),
         stopped: false,
         total_mass,
-        rooms: (ecap, vpool_room),
     }
 }
 
@@ -248,22 +236,29 @@ impl Cutter {
 
     /// Appends vertex `v` to element `e`'s list (moving the list to the
     /// end of the pool when its room is used up; the pool's headroom is
-    /// checked before every operation).
-    pub(crate) fn push_vertex(&mut self, e: u32, v: u32) {
+    /// checked before every operation, so running out here is a bug
+    /// reported as a capacity event).
+    pub(crate) fn push_vertex(&mut self, e: u32, v: u32) -> Result<(), Full> {
         let ei = e as usize;
         if self.vlen[ei] == self.vroom[ei] {
             let (s, n) = (self.vstart[ei] as usize, self.vlen[ei] as usize);
             let room = 2 * n + 8;
             let start = self.vpool.len();
-            debug_assert!(start + room <= self.vpool.capacity());
-            self.vpool.extend_from_within(s..s + n);
-            self.vpool.resize(start + room, u32::MAX);
+            if room > self.vpool.room() {
+                return Err(Full::Elements);
+            }
+            let full = |_| Full::Elements;
+            self.vpool.try_extend_from_within(s..s + n).map_err(full)?;
+            self.vpool
+                .try_resize(start + room, u32::MAX)
+                .map_err(full)?;
             self.vstart[ei] = start as u32;
             self.vroom[ei] = room as u32;
         }
         let at = (self.vstart[ei] + self.vlen[ei]) as usize;
         self.vpool[at] = v;
         self.vlen[ei] += 1;
+        Ok(())
     }
 
     /// Removes the `i`-th vertex of element `e`'s list.
@@ -275,11 +270,14 @@ impl Cutter {
         self.vlen[ei] -= 1;
     }
 
-    pub(crate) fn mark_dirty(&mut self, e: u32) {
+    /// Queues element `e` to be written into the model (once: the list
+    /// has room for every element).
+    pub(crate) fn mark_dirty(&mut self, e: u32) -> Result<(), Full> {
         if !self.is_dirty[e as usize] {
+            self.dirty.try_push(e).map_err(|_| Full::Elements)?;
             self.is_dirty[e as usize] = true;
-            self.dirty.push(e);
         }
+        Ok(())
     }
 
     /// The elements around lattice point `p` and their groups: the tissue
@@ -377,8 +375,9 @@ impl Cutter {
                         (None, None) => ([0.0; 3], [0.0; 3], self.anchored(p)),
                     };
                     let v = model.add_vertex(state, p, u, vel)?;
-                    self.vlattice.push(p);
-                    self.fixed.push(fixed);
+                    // As much room as the model's vertices.
+                    self.vlattice.try_push(p).map_err(|_| Full::Vertices)?;
+                    self.fixed.try_push(fixed).map_err(|_| Full::Vertices)?;
                     if src.is_some() {
                         copies += 1;
                     }
@@ -393,17 +392,17 @@ impl Cutter {
             match self.vertex_at(e, p) {
                 Some((_, old)) if old == v => {}
                 Some((j, old)) => {
-                    self.momentum.touch(model, state, old);
+                    self.momentum.touch(model, state, old)?;
                     let s = self.vstart[e as usize] as usize;
                     self.vpool[s + j] = v;
-                    self.mark_dirty(e);
+                    self.mark_dirty(e)?;
                 }
                 None => {
-                    self.push_vertex(e, v);
-                    self.mark_dirty(e);
+                    self.push_vertex(e, v)?;
+                    self.mark_dirty(e)?;
                 }
             }
-            self.momentum.touch(model, state, v);
+            self.momentum.touch(model, state, v)?;
         }
         Ok(copies)
     }
@@ -435,7 +434,7 @@ impl Cutter {
             if !self.alive[ei] {
                 if let Some(at) = keep {
                     for v in model.lane_vertices(at) {
-                        self.momentum.touch(model, state, v);
+                        self.momentum.touch(model, state, v)?;
                     }
                     model.vacate(state, at);
                 }
@@ -451,7 +450,7 @@ impl Cutter {
             }
             if let Some(at) = keep {
                 for v in model.lane_vertices(at) {
-                    self.momentum.touch(model, state, v);
+                    self.momentum.touch(model, state, v)?;
                 }
             }
             let l = self.level[ei] as u32;
@@ -468,7 +467,7 @@ impl Cutter {
             self.home[ei] = Home::Placed(model.place(state, &el, keep)?);
             for j in 0..n {
                 let v = self.vpool[self.vstart[ei] as usize + j];
-                self.momentum.touch(model, state, v);
+                self.momentum.touch(model, state, v)?;
             }
         }
         self.dirty.clear();

@@ -10,6 +10,7 @@ use std::fmt;
 
 use super::{Batch, LANES, Model, Params, Tile};
 use crate::config::Material;
+use crate::fixed::FixedVec;
 use crate::layout::Layout;
 
 /// Why a model cannot be built.
@@ -183,7 +184,6 @@ impl Model {
         if slot_cap as u64 * 3 * LANES as u64 >= u32::MAX as u64 {
             return Err(ModelError::TooLarge);
         }
-        batches.reserve_exact(batch_cap - nb);
 
         // Vertices by the tile of the last batch that touches them: the
         // summation of a tile's vertices runs right after its elements.
@@ -237,8 +237,7 @@ impl Model {
             let s0 = batch.slot0 as usize;
             slot_batch[s0..s0 + batch.n as usize].fill(b as u32);
         }
-        let mut layout_vertex = Vec::with_capacity(nv_cap);
-        layout_vertex.extend_from_slice(&vorder);
+        let layout_vertex = FixedVec::from_vec(vorder.clone(), nv_cap);
         let vn = nv_cap + 1;
         let mut m = Model {
             params,
@@ -253,7 +252,7 @@ impl Model {
             slot_batch,
             lane_damping: vec![0.0; batch_cap * LANES],
             open_by_n: vec![u32::MAX; MAX_OPEN_N],
-            deferred: Vec::with_capacity(nv_cap),
+            deferred: FixedVec::with_capacity(nv_cap),
             is_deferred: vec![false; vn],
             elements: ne,
             rest: [vec![0.0; vn], vec![0.0; vn], vec![0.0; vn]],
@@ -262,7 +261,7 @@ impl Model {
             free: vec![0.0; vn],
             damp: vec![1.0; vn],
             damping: vec![0.0; vn],
-            batches,
+            batches: FixedVec::from_vec(batches, batch_cap),
             tile_rest: Vec::new(),
             tiles,
             idx: vec![dummy; slot_cap * LANES],
@@ -276,7 +275,7 @@ impl Model {
             inc_start: Vec::new(),
             inc_end: Vec::new(),
             inc_room: Vec::new(),
-            inc: Vec::new(),
+            inc: FixedVec::default(),
             layout_vertex,
             grid: RestGrid::new(layout.lut().lattice_dims(), &positions, h),
         };
@@ -394,8 +393,10 @@ impl Model {
         }
         let mut fill = count.clone();
         let n_inc = count[nv] as usize;
-        let mut inc = Vec::with_capacity(n_inc + (slot_cap - slots) * LANES + 4 * (nv_cap - nv));
-        inc.resize(n_inc, 0u32);
+        let mut inc =
+            FixedVec::with_capacity(n_inc + (slot_cap - slots) * LANES + 4 * (nv_cap - nv));
+        inc.try_resize(n_inc, 0u32)
+            .expect("within the room just reserved");
         for (b, batch) in m.batches.iter().enumerate() {
             for i in 0..batch.n as usize {
                 let slot = batch.slot0 as usize + i;

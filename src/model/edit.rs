@@ -123,9 +123,10 @@ impl Model {
         u: [f32; 3],
         v: [f32; 3],
     ) -> Result<u32, Full> {
-        if self.nv >= self.nv_cap {
-            return Err(Full::Vertices);
-        }
+        // One entry per vertex: its room is the vertex capacity.
+        self.layout_vertex
+            .try_push(u32::MAX)
+            .map_err(|_| Full::Vertices)?;
         let i = self.nv;
         self.nv += 1;
         let h = self.voxel_size;
@@ -139,21 +140,25 @@ impl Model {
         self.free[i] = 0.0;
         self.damping[i] = 0.0;
         self.damp[i] = 1.0;
-        self.layout_vertex.push(u32::MAX);
         // Its room in the incidence list is made on its first element.
         let end = self.inc.len() as u32;
         self.inc_start[i] = end;
         self.inc_end[i] = end;
         self.inc_room[i] = end;
-        self.defer(i);
+        self.defer(i)?;
         Ok(i as u32)
     }
 
-    fn defer(&mut self, v: usize) {
+    /// Marks `v` to be summed after the made batches. Each vertex is in
+    /// the list at most once, and the list has room for every vertex.
+    fn defer(&mut self, v: usize) -> Result<(), Full> {
         if !self.is_deferred[v] {
+            self.deferred
+                .try_push(v as u32)
+                .map_err(|_| Full::Vertices)?;
             self.is_deferred[v] = true;
-            self.deferred.push(v as u32);
         }
+        Ok(())
     }
 
     /// Turns lane `at` into padding: its vertices lose it.
@@ -212,14 +217,17 @@ impl Model {
         }
     }
 
-    fn add_incidence(&mut self, v: usize, o: u32) {
+    /// Adds incidence `o` to vertex `v`, moving its list to the end of
+    /// the room when it is full (`place` checks first that every move
+    /// fits, so that a refused edit changes nothing).
+    fn add_incidence(&mut self, v: usize, o: u32) -> Result<(), Full> {
         if self.inc_end[v] == self.inc_room[v] {
             let (a, e) = (self.inc_start[v] as usize, self.inc_end[v] as usize);
             let room = 2 * (e - a) + 4;
             let start = self.inc.len();
-            debug_assert!(start + room <= self.inc.capacity(), "checked by `place`");
-            self.inc.extend_from_within(a..e);
-            self.inc.resize(start + room, 0);
+            let full = |_| Full::Incidences;
+            self.inc.try_extend_from_within(a..e).map_err(full)?;
+            self.inc.try_resize(start + room, 0).map_err(full)?;
             self.inc_start[v] = start as u32;
             self.inc_end[v] = (start + e - a) as u32;
             self.inc_room[v] = (start + room) as u32;
@@ -227,6 +235,7 @@ impl Model {
         let e = self.inc_end[v] as usize;
         self.inc[e] = o;
         self.inc_end[v] += 1;
+        Ok(())
     }
 
     /// The lane a new element of `n` vertices would go to, and whether a
@@ -248,7 +257,7 @@ impl Model {
                 ));
             }
         }
-        if self.batches.len() >= self.batch_cap || self.slots_used + n > self.slot_cap {
+        if self.batches.room() == 0 || self.slots_used + n > self.slot_cap {
             return Err(Full::Elements);
         }
         Ok((
@@ -278,9 +287,11 @@ impl Model {
             None => self.free_lane(n)?,
         };
         let need: usize = el.vertices.iter().map(|&v| self.growth(v as usize)).sum();
-        if self.inc.len() + need > self.inc.capacity() {
+        if need > self.inc.room() {
             return Err(Full::Incidences);
         }
+        // Nothing may fail from here on unless the checks above are wrong
+        // (each `?` below is such a check's own push).
         // Vertices of the lane before, which keep their place in the tile
         // order when the lane is rewritten in place.
         let mut before = [u32::MAX; 64];
@@ -299,7 +310,9 @@ impl Model {
         if make {
             let slot0 = self.slots_used as u32;
             let b = self.batches.len();
-            self.batches.push(Batch { n: n as u32, slot0 });
+            self.batches
+                .try_push(Batch { n: n as u32, slot0 })
+                .map_err(|_| Full::Elements)?;
             self.slot_batch[self.slots_used..self.slots_used + n].fill(b as u32);
             self.slots_used += n;
             self.open_by_n[n] = b as u32;
@@ -331,10 +344,10 @@ impl Model {
             }
             let r = [0, 1, 2].map(|c| rest_offset(o[c], centre[c], hf) as f64);
             add_moment(&mut a, &mut spread, r, h);
-            self.add_incidence(v as usize, (slot * 3 * LANES + l) as u32);
+            self.add_incidence(v as usize, (slot * 3 * LANES + l) as u32)?;
             let was_here = (v as usize) < self.static_nv && before[..nb].contains(&v);
             if !(in_tiles && was_here) {
-                self.defer(v as usize);
+                self.defer(v as usize)?;
             }
         }
         for c in 0..3 {
@@ -395,8 +408,8 @@ impl Model {
     /// True when at least `list` more incidences, 64 batches and
     /// 1,024 slots fit.
     pub fn has_room(&self, list: usize) -> bool {
-        self.inc.capacity() - self.inc.len() >= list
-            && self.batch_cap - self.batches.len() >= 64
+        self.inc.room() >= list
+            && self.batches.room() >= 64
             && self.slot_cap - self.slots_used >= 1024
     }
 

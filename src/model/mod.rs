@@ -43,6 +43,8 @@ pub use params::{Mode, Params};
 pub use step::{PhaseClock, Phases, StepReport, WallClock, step};
 pub use tool::{Feedback, Tool, ToolShape};
 
+use crate::fixed::FixedVec;
+
 /// The phases one at a time, for benches and tests; [`step`] runs them in
 /// order with their timing.
 pub mod phases {
@@ -105,7 +107,7 @@ pub struct Model {
     pub(crate) open_by_n: Vec<u32>,
     /// Vertices summed after the dynamic batches (every vertex made by
     /// topology change, and every one that gained an element since).
-    pub(crate) deferred: Vec<u32>,
+    pub(crate) deferred: FixedVec<u32>,
     pub(crate) is_deferred: Vec<bool>,
     pub(crate) elements: usize,
     pub(crate) rest: [Vec<f32>; 3],
@@ -116,7 +118,7 @@ pub struct Model {
     /// Velocity factor per step, `exp(−damping · dt)`.
     pub(crate) damp: Vec<f32>,
     pub(crate) damping: Vec<f32>,
-    pub(crate) batches: Vec<Batch>,
+    pub(crate) batches: FixedVec<Batch>,
     pub(crate) tiles: Vec<Tile>,
     /// Per tile: the bounds of its vertices' rest positions, m.
     pub(crate) tile_rest: Vec<([f32; 3], [f32; 3])>,
@@ -145,9 +147,9 @@ pub struct Model {
     pub(crate) inc_start: Vec<u32>,
     pub(crate) inc_end: Vec<u32>,
     pub(crate) inc_room: Vec<u32>,
-    pub(crate) inc: Vec<u32>,
+    pub(crate) inc: FixedVec<u32>,
     /// Per model vertex: the layout vertex it is.
-    pub(crate) layout_vertex: Vec<u32>,
+    pub(crate) layout_vertex: FixedVec<u32>,
     pub(crate) grid: build::RestGrid,
 }
 
