@@ -1,49 +1,18 @@
 //! The model step's contract: no allocation. A counting global allocator
-//! (per thread, so the test harness's other threads do not count) sees
-//! every allocation made while steps run, with the tool in contact.
+//! (per thread, so the test harness's other threads do not count,
+//! `tests/common/counting.rs`) sees every allocation, free and
+//! reallocation made while steps and ticks run, with the tool in contact,
+//! cutting, tearing and reconstructing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::Path;
 
 use grm::config;
 use grm::layout::{self, BuildOptions};
 use grm::model::{self, Model, State, Tool, WallClock, Workspace};
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<Option<usize>> = const { Cell::new(None) };
-}
-
-// SAFETY: delegates to the system allocator; the counter is a plain
-// thread-local cell that allocates nothing itself.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
-        // SAFETY: forwarded unchanged.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
-        // SAFETY: forwarded unchanged.
-        unsafe { System.realloc(ptr, layout, new) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
-
-/// Allocations made by `f` on this thread.
-fn allocations(f: impl FnOnce()) -> usize {
-    COUNT.with(|c| c.set(Some(0)));
-    f();
-    COUNT.with(|c| c.replace(None)).unwrap()
-}
+#[path = "common/counting.rs"]
+mod counting;
+use counting::{Counts, counts};
 
 #[test]
 fn a_step_allocates_nothing() {
@@ -56,10 +25,9 @@ fn a_step_allocates_nothing() {
         [0.016, 0.016, 0.032 + scene.tool.radius() * 0.5],
     );
     let mut clock = WallClock::default();
-    // The counter itself works.
-    assert_eq!(allocations(|| drop(vec![1u8; 16])), 1);
+    counting::assert_the_counter_counts();
     let mut contacts = 0;
-    let n = allocations(|| {
+    let n = counts(|| {
         for _ in 0..200 {
             contacts += model::step(&m, &mut s, &mut ws, Some(&tool), &mut clock)
                 .feedback
@@ -67,7 +35,7 @@ fn a_step_allocates_nothing() {
         }
     });
     assert!(contacts > 0, "the tool touched the tissue");
-    assert_eq!(n, 0, "{n} allocations in 200 steps");
+    assert_eq!(n, Counts::NONE, "in 200 steps");
 }
 
 #[test]
@@ -95,7 +63,7 @@ fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
             half_length: 20e-3,
         };
         let f = std::f32::consts::FRAC_1_SQRT_2;
-        let n = allocations(|| {
+        let n = counts(|| {
             for i in 0..600 {
                 let (tool, mode) = match &traj {
                     Some(t) => {
@@ -123,7 +91,7 @@ fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
         });
         let t = cutter.totals();
         assert!(t.separations > 0 && t.splits > 0 && t.ops > 0, "{t:?}");
-        assert_eq!(n, 0, "{n} allocations in 600 cutting ticks");
+        assert_eq!(n, Counts::NONE, "in 600 cutting ticks");
     }
 }
 
@@ -164,7 +132,7 @@ fn loop_ticks_allocate_nothing_on_either_clock() {
             ],
         };
         sim.restart_clock();
-        let n = allocations(|| {
+        let n = counts(|| {
             for i in 0..ticks {
                 // Commands and poses arrive mid-run, as from other threads.
                 match i {
@@ -191,7 +159,7 @@ fn loop_ticks_allocate_nothing_on_either_clock() {
         );
         assert_eq!(r.record_dropped, 0);
         assert!(rx.len() as u64 > ticks, "every tick was recorded");
-        assert_eq!(n, 0, "{clock:?}: {n} allocations in {ticks} loop ticks");
+        assert_eq!(n, Counts::NONE, "{clock:?}: in {ticks} loop ticks");
     }
 }
 
@@ -240,10 +208,10 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
     assert!(warm > 0 && warm < 5 * 576, "{warm}");
     // Only the ticks are counted (the tracker's sends are this thread's
     // too).
-    let mut n = 0;
+    let mut n = Counts::NONE;
     for i in 0..300 {
         send(0.040 - 0.00004 * i as f32);
-        n += allocations(|| {
+        n += counts(|| {
             sim.tick_with(&mut ports).unwrap();
         });
     }
@@ -261,8 +229,5 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
     // was published within the counted ticks.
     assert!(c.topologies >= 1, "{c:?}");
     assert!(c.topology_work >= 32 * 32 * 32, "{c:?}");
-    assert_eq!(
-        n, 0,
-        "{n} allocations in 300 ticks publishing to shared memory"
-    );
+    assert_eq!(n, Counts::NONE, "in 300 ticks publishing to shared memory");
 }
