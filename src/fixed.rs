@@ -8,9 +8,12 @@
 //! its room from these, so running out is a value to report, never an
 //! allocation in the tick.
 //!
+//! A [`FixedDeque`] is the same for a first-in first-out queue.
+//!
 //! A clone reserves the same capacity as the original (a cloned `Vec`
 //! keeps only its length).
 
+use std::collections::VecDeque;
 use std::fmt;
 use std::ops::{Deref, DerefMut, Range};
 
@@ -163,9 +166,99 @@ impl<'a, T> IntoIterator for &'a FixedVec<T> {
     }
 }
 
+/// A first-in first-out queue of at most [`FixedDeque::capacity`] items,
+/// all reserved when it is made.
+#[derive(Debug)]
+pub struct FixedDeque<T> {
+    items: VecDeque<T>,
+    cap: usize,
+}
+
+impl<T> Default for FixedDeque<T> {
+    /// Empty, with no room.
+    fn default() -> Self {
+        Self::with_capacity(0)
+    }
+}
+
+impl<T> FixedDeque<T> {
+    /// Empty, with room for `cap` items (allocated now).
+    pub fn with_capacity(cap: usize) -> Self {
+        Self {
+            items: VecDeque::with_capacity(cap),
+            cap,
+        }
+    }
+
+    /// Items it can hold.
+    pub fn capacity(&self) -> usize {
+        self.cap
+    }
+
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// Appends `x` at the back, or returns `Full` (and drops `x`) when
+    /// there is no room.
+    pub fn try_push_back(&mut self, x: T) -> Result<(), Full> {
+        if self.items.len() == self.cap {
+            return Err(Full);
+        }
+        self.items.push_back(x);
+        Ok(())
+    }
+
+    /// Removes the oldest item.
+    pub fn pop_front(&mut self) -> Option<T> {
+        self.items.pop_front()
+    }
+
+    /// Removes every item; the room stays.
+    pub fn clear(&mut self) {
+        self.items.clear();
+    }
+
+    /// The items, oldest first.
+    pub fn iter(&self) -> std::collections::vec_deque::Iter<'_, T> {
+        self.items.iter()
+    }
+}
+
+impl<T: Clone> Clone for FixedDeque<T> {
+    fn clone(&self) -> Self {
+        let mut items = VecDeque::with_capacity(self.cap);
+        items.extend(self.items.iter().cloned());
+        Self {
+            items,
+            cap: self.cap,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_deque_refuses_past_its_room_and_keeps_its_order() {
+        let mut q = FixedDeque::with_capacity(2);
+        q.try_push_back(1).unwrap();
+        q.try_push_back(2).unwrap();
+        assert_eq!(q.try_push_back(3), Err(Full));
+        assert_eq!(q.pop_front(), Some(1));
+        q.try_push_back(4).unwrap();
+        assert_eq!(q.iter().copied().collect::<Vec<_>>(), [2, 4]);
+        let mut c = q.clone();
+        assert_eq!((c.len(), c.capacity()), (2, 2));
+        assert_eq!(c.try_push_back(5), Err(Full));
+        c.clear();
+        assert!(c.is_empty() && !q.is_empty());
+    }
 
     #[test]
     fn a_push_past_the_capacity_is_refused_and_changes_nothing() {

@@ -189,7 +189,7 @@ pub struct Cutter {
     /// Faces found crossed or torn but not yet released (over the tick's
     /// face budget), oldest first, as `voxel index << 2 | axis`; bit
     /// `PENDING << axis` of `released` marks them.
-    pub(crate) pending: std::collections::VecDeque<u32>,
+    pub(crate) pending: crate::fixed::FixedDeque<u32>,
     /// Per lattice point: a vertex point (a corner of some element).
     pub(crate) point: Vec<bool>,
     /// Per lattice point: a corner of a released face.

@@ -23,17 +23,16 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use std::collections::VecDeque;
-
 use super::{CutReport, Cutter};
-use crate::fixed::FixedVec;
+use crate::fixed::{FixedDeque, FixedVec};
 use crate::layout::WHOLE;
 use crate::model::{Full, Model, PhaseClock, State};
 
 /// Elements waiting, one FIFO per level.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Queue {
-    levels: Vec<VecDeque<u32>>,
+    /// Each with room for every element (an element waits at most once).
+    levels: Vec<FixedDeque<u32>>,
     queued: Vec<bool>,
 }
 
@@ -41,28 +40,31 @@ impl Queue {
     pub fn new(max_level: u8, elements: usize) -> Self {
         Self {
             levels: (0..=max_level as usize)
-                .map(|_| VecDeque::with_capacity(elements))
+                .map(|_| FixedDeque::with_capacity(elements))
                 .collect(),
             queued: vec![false; elements],
         }
     }
 
     /// Queues element `e` of level `l` unless it waits already.
-    pub fn push(&mut self, e: u32, l: u8) {
+    pub fn push(&mut self, e: u32, l: u8) -> Result<(), Full> {
         if l == 0 || self.queued[e as usize] {
-            return;
+            return Ok(());
         }
+        self.levels[l as usize]
+            .try_push_back(e)
+            .map_err(|_| Full::Elements)?;
         self.queued[e as usize] = true;
-        self.levels[l as usize].push_back(e);
+        Ok(())
     }
 
     pub fn len(&self) -> usize {
-        self.levels.iter().map(VecDeque::len).sum()
+        self.levels.iter().map(FixedDeque::len).sum()
     }
 
     /// Per level, how many wait.
     pub(crate) fn by_level(&self) -> impl Iterator<Item = usize> + '_ {
-        self.levels.iter().map(VecDeque::len)
+        self.levels.iter().map(FixedDeque::len)
     }
 }
 
@@ -264,7 +266,7 @@ impl Cutter {
             let id = self.push_element(l as u8 - 1, cb, self.material[ei], m, rot)?;
             self.lut.layer_mut(l as u8 - 1).set(cb, id);
             // Children wait for the next cycle.
-            self.queue.push(id, l as u8 - 1);
+            self.queue.push(id, l as u8 - 1)?;
             c.children += 1;
             self.totals.children += 1;
         }
@@ -275,7 +277,7 @@ impl Cutter {
             if chosen & (1 << o) != 0 {
                 let co = octant_offset(o).map(|x| x * h);
                 let lo = [0, 1, 2].map(|a| origin[a] + co[a]);
-                self.queue_neighbours(lo, h, l as u8 + 1);
+                self.queue_neighbours(lo, h, l as u8 + 1)?;
             }
         }
         self.scratch
@@ -374,18 +376,20 @@ impl Cutter {
     }
 
     /// Queues the elements of level `>= min` face-adjacent to the box.
-    fn queue_neighbours(&mut self, lo: [u32; 3], size: u32, min: u8) {
+    fn queue_neighbours(&mut self, lo: [u32; 3], size: u32, min: u8) -> Result<(), Full> {
         let mut q = std::mem::take(&mut self.queue);
+        let mut queued = Ok(());
         self.face_neighbours(lo, size, |s, p| {
             if let Some(e) = s.element_at(p) {
                 let l = s.level[e as usize];
                 if l >= min {
-                    q.push(e, l);
+                    queued = q.push(e, l);
                 }
             }
-            false
+            queued.is_err()
         });
         self.queue = q;
+        queued
     }
 
     /// The affine fit of element `e`'s deformation.
@@ -462,7 +466,7 @@ impl Cutter {
                 .set(self.block[ei], crate::layout::lut::NONE);
             self.totals.retired += 1;
         } else {
-            self.queue.push(s.e, l as u8);
+            self.queue.push(s.e, l as u8)?;
         }
         // (c) Of the temporary midpoints of this block, those that are a
         // corner of a child or of the rebuilt parent become vertex points;

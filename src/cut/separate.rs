@@ -129,8 +129,12 @@ impl Cutter {
                 }
                 // Coarse elements at the new surface wait to be refined.
                 let (el, _, n) = self.groups_at(p);
-                for &e in &el[..n] {
-                    self.queue.push(e, self.level[e as usize]);
+                let queued = el[..n]
+                    .iter()
+                    .try_for_each(|&e| self.queue.push(e, self.level[e as usize]));
+                if let Err(full) = queued {
+                    self.out_of_room(full, c);
+                    break;
                 }
             }
             if let Err(full) = self.commit(model, state) {
@@ -151,11 +155,14 @@ impl Cutter {
         if bits & ((1 | super::PENDING) << axis) != 0 {
             return false;
         }
-        if self.pending.len() >= self.pending.capacity() {
-            self.release(p, axis, c);
-        } else {
+        if self
+            .pending
+            .try_push_back((i as u32) << 2 | axis as u32)
+            .is_ok()
+        {
             self.released[i] |= super::PENDING << axis;
-            self.pending.push_back((i as u32) << 2 | axis as u32);
+        } else {
+            self.release(p, axis, c);
         }
         true
     }

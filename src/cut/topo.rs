@@ -132,7 +132,7 @@ pub(super) fn build(
         max_level: layout.max_level(),
         cells,
         released: vec![0; nvox],
-        pending: std::collections::VecDeque::with_capacity(super::PENDING_FACES),
+        pending: crate::fixed::FixedDeque::with_capacity(super::PENDING_FACES),
         point,
         rel_point: vec![false; npts],
         lut: layout.lut().clone(),
