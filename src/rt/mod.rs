@@ -11,9 +11,14 @@
 //! 1. **No allocation, no free.** Every buffer — the model's room for
 //!    topology change, the cutter's queues and scratch, the stats ring,
 //!    the histogram, the channels — is reserved when the [`Sim`] is made.
+//!    Topology change takes its room from [`crate::fixed::FixedVec`]s and
+//!    [`crate::fixed::FixedDeque`]s: a push past the room is an error
+//!    value (a counted capacity event), never a reallocation.
 //!    `tests/step_allocates_nothing.rs` runs ticks that press, cut,
 //!    separate and reconstruct under a counting global allocator and
-//!    fails on any allocation.
+//!    fails on any allocation, free or reallocation;
+//!    `tests/capacity_exhausted_inside_ticks.rs` does the same with
+//!    ticks that run out of the reserved room and keep going.
 //! 2. **No waiting on anyone.** Inputs arrive on bounded crossbeam
 //!    channels that the tick only `try_recv`s; the newest pose wins. The
 //!    recorder's channel is `try_send`: a full one drops the event and
