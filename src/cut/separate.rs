@@ -129,8 +129,12 @@ impl Cutter {
                 }
                 // Coarse elements at the new surface wait to be refined.
                 let (el, _, n) = self.groups_at(p);
-                for &e in &el[..n] {
-                    self.queue.push(e, self.level[e as usize]);
+                let queued = el[..n]
+                    .iter()
+                    .try_for_each(|&e| self.queue.push(e, self.level[e as usize]));
+                if let Err(full) = queued {
+                    self.out_of_room(full, c);
+                    break;
                 }
             }
             if let Err(full) = self.commit(model, state) {
@@ -151,11 +155,14 @@ impl Cutter {
         if bits & ((1 | super::PENDING) << axis) != 0 {
             return false;
         }
-        if self.pending.len() >= self.pending.capacity() {
-            self.release(p, axis, c);
-        } else {
+        if self
+            .pending
+            .try_push_back((i as u32) << 2 | axis as u32)
+            .is_ok()
+        {
             self.released[i] |= super::PENDING << axis;
-            self.pending.push_back((i as u32) << 2 | axis as u32);
+        } else {
+            self.release(p, axis, c);
         }
         true
     }
@@ -191,8 +198,8 @@ impl Cutter {
             self.rel_point[pi] = true;
             // Each point at most once a round: the list's room (one per
             // lattice point) always suffices.
-            if self.first_visit(pi) {
-                self.touched_points.push(pi as u32);
+            if self.first_visit(pi) && self.touched_points.try_push(pi as u32).is_err() {
+                self.out_of_room(crate::model::Full::Vertices, c);
             }
         }
     }
@@ -378,7 +385,7 @@ impl Cutter {
         // Each voxel's deformed centre once: the box's centres first (when
         // the box fits the scratch), then the dual edges out of each voxel.
         let n = [0, 1, 2].map(|k| (v1[k] - v0[k]) as usize);
-        let cached = n[0] * n[1] * n[2] <= self.blade_centres.capacity();
+        let mut cached = n[0] * n[1] * n[2] <= self.blade_centres.capacity();
         self.blade_centres.clear();
         if cached {
             self.sweep_round = self.sweep_round.wrapping_add(1);
@@ -399,7 +406,7 @@ impl Cutter {
                                 [0, 1, 2].map(|k| rest[k] + u[k])
                             }
                         };
-                        self.blade_centres.push(c);
+                        cached &= self.blade_centres.try_push(c).is_ok();
                     }
                 }
             }
