@@ -5,7 +5,7 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use grm::config;
-use grm::layout::{self, BuildOptions};
+use grm::layout;
 
 fn build(c: &mut Criterion) {
     let scenes = [
@@ -15,7 +15,7 @@ fn build(c: &mut Criterion) {
     ];
     let mut g = c.benchmark_group("layout_build");
     for scene in &scenes {
-        let opts = BuildOptions::from_scene(scene);
+        let opts = scene.build_options();
         g.bench_function(&scene.name, |b| {
             b.iter(|| layout::build(&scene.grid, &opts))
         });

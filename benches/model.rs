@@ -5,12 +5,12 @@ use std::path::Path;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use grm::config;
-use grm::layout::{self, BuildOptions};
+use grm::layout;
 use grm::model::{self, Model, State, Tool, WallClock, Workspace, phases};
 
 fn setup(file: &str) -> (Model, State, Workspace, Tool) {
     let scene = config::load(Path::new(file)).unwrap();
-    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    let l = layout::build(&scene.grid, &scene.build_options());
     // Gravity off, as in `grm bench`: the block stays under the tool.
     let params = grm::model::Params {
         gravity: [0.0; 3],

@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use grm::config::deepest_level;
+use grm::layout::deepest_level;
 use grm::layout::{self, BuildOptions, Layout};
 use grm::volume::VoxelGrid;
 

@@ -9,8 +9,10 @@
 
 use std::path::Path;
 
-use grm::config::{self, Capacity, Material};
+use grm::config;
+use grm::layout::Capacity;
 use grm::layout::{self, BuildOptions};
+use grm::model::Material;
 use grm::model::{self, Mode, Model, Params, State, WallClock, Workspace};
 use grm::volume::VoxelGrid;
 
@@ -23,7 +25,7 @@ fn drift(iterations: u32) -> f64 {
             elements: 1.0,
             vertices: 1.0,
         },
-        ..BuildOptions::plain(config::deepest_level(grid.dims()))
+        ..BuildOptions::plain(layout::deepest_level(grid.dims()))
     };
     let l = layout::build(&grid, &opts);
     let material = Material {
@@ -68,7 +70,7 @@ fn main() {
     }
 
     let scene = config::load(Path::new("configs/scenes/cube-64.ron")).unwrap();
-    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    let l = layout::build(&scene.grid, &scene.build_options());
     let m = Model::new(&l, &scene.materials, scene.params).unwrap();
     let top = (0..m.vertex_count())
         .find(|&i| l.position(m.layout_vertex(i)) == [32, 32, 64])

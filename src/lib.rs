@@ -27,7 +27,7 @@
 //! use grm::{config, layout};
 //!
 //! let scene = config::default_scene();
-//! let opts = layout::BuildOptions::from_scene(&scene);
+//! let opts = layout::scene.build_options();
 //! let l = layout::build(&scene.grid, &opts);
 //! assert!(layout::validate(&l, &scene.grid, &opts.densities).all());
 //! assert!(l.element_count() < scene.grid.occupied_count() / 4);

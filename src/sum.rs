@@ -37,7 +37,7 @@ mod tests {
     /// compensated one is within its bound.
     #[test]
     fn two_to_the_26_voxel_masses_sum_within_the_bound() {
-        let n = crate::volume::MAX_VOXELS;
+        let n = 1usize << 26; // the largest grid accepted: volume::MAX_VOXELS
         let m = 1000.0 * 1e-9; // 1 mm³ of water, kg
         let exact = n as f64 * m;
         let plain: f64 = (0..n).map(|_| m).sum();

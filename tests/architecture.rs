@@ -264,7 +264,7 @@ fn every_part_of_the_crate_is_in_a_layer() {
     let parts: Vec<String> = lib
         .lines()
         .filter_map(|l| l.trim().strip_prefix("pub mod "))
-        .map(|m| ident(m))
+        .map(ident)
         .collect();
     assert!(parts.len() >= 8, "{parts:?}");
     for p in &parts {

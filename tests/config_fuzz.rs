@@ -8,7 +8,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
 use grm::config;
-use grm::layout::{self, BuildOptions};
+use grm::layout;
 
 mod common;
 use common::Rng;
@@ -103,7 +103,7 @@ fn damaged_configs_never_panic() {
                 if !(small || n % 25 == 0) || scene.grid.len() > 400_000 {
                     return (true, false);
                 }
-                let opts = BuildOptions::from_scene(&scene);
+                let opts = scene.build_options();
                 let l = layout::build(&scene.grid, &opts);
                 let inv = layout::validate(&l, &scene.grid, &opts.densities);
                 assert!(inv.all(), "invariants {inv:?}");

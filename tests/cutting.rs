@@ -1,9 +1,10 @@
 //! Cutting and tearing: the invariants after every cycle, the queue
 //! draining to a level-0 surface with gradation, mass and momentum.
 
-use grm::config::{Anchor, Capacity, Material};
 use grm::cut::{Budget, CutParams, Cutter, ToolMode};
 use grm::layout::{self, BuildOptions};
+use grm::layout::{Anchor, Capacity};
+use grm::model::Material;
 use grm::model::{Mode, Model, Params, State, Tool, ToolShape, WallClock, Workspace};
 use grm::volume::VoxelGrid;
 
@@ -33,7 +34,7 @@ fn sim(
     cut: CutParams,
 ) -> Sim {
     let opts = BuildOptions {
-        max_level: grm::config::deepest_level(grid.dims()),
+        max_level: grm::layout::deepest_level(grid.dims()),
         densities: vec![mat.density],
         anchors: anchors.clone(),
         capacity: Capacity {
@@ -279,7 +280,7 @@ fn run_shipped(
     t: &grm::config::trajectory::Trajectory,
     mut each: impl FnMut(usize, &Sim, &grm::model::StepReport, &grm::cut::CutReport),
 ) -> Sim {
-    let opts = BuildOptions::from_scene(scene);
+    let opts = scene.build_options();
     let l = layout::build(&scene.grid, &opts);
     let model = Model::new(&l, &scene.materials, scene.params).unwrap();
     let mut s = Sim {

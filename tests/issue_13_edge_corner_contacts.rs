@@ -12,9 +12,10 @@
 //! cuts random volumes full of edge and corner contacts with random blade
 //! strokes and checks every invariant of the layout and of the cut model.
 
-use grm::config::{Capacity, Material};
 use grm::cut::{Budget, CutParams, Cutter, ToolMode};
+use grm::layout::Capacity;
 use grm::layout::{self, BuildOptions, Layout};
+use grm::model::Material;
 use grm::model::{Mode, Model, Params, State, Tool, ToolShape, WallClock, Workspace};
 use grm::volume::{Shape, VoxelGrid};
 use proptest::prelude::*;
@@ -42,7 +43,7 @@ fn sim(grid: &VoxelGrid, ops: u32) -> Sim {
     // to reach.
     let f = (16_384.0 / grid.occupied_count().max(1) as f64).max(4.0);
     let opts = BuildOptions {
-        max_level: grm::config::deepest_level(grid.dims()),
+        max_level: grm::layout::deepest_level(grid.dims()),
         densities: vec![MATERIAL.density],
         anchors: Vec::new(),
         capacity: Capacity {
@@ -145,7 +146,7 @@ fn two_boxes(dims: [u32; 3], shift: [u32; 3]) -> VoxelGrid {
 fn one_box_vertices(dims: [u32; 3]) -> usize {
     let mut g = VoxelGrid::new(dims, H);
     add_box(&mut g, [4; 3], [12; 3]);
-    layout::build(&g, &BuildOptions::plain(grm::config::deepest_level(dims))).vertex_count()
+    layout::build(&g, &BuildOptions::plain(grm::layout::deepest_level(dims))).vertex_count()
 }
 
 /// A blade stroke far from the tissue: the tool never touches it.

@@ -8,7 +8,7 @@ use grm::layout::{self, BuildOptions, Summary};
 use grm::volume::VoxelGrid;
 
 fn summary_of(scene: &config::Scene) -> Summary {
-    let opts = BuildOptions::from_scene(scene);
+    let opts = scene.build_options();
     let l = layout::build(&scene.grid, &opts);
     Summary::new(&l, 0.0, layout::validate(&l, &scene.grid, &opts.densities))
 }
@@ -17,7 +17,7 @@ fn summary_of(scene: &config::Scene) -> Summary {
 fn a_cube_of_side_n_has_at_most_8n2_elements() {
     for n in [8u32, 16, 32, 64, 128] {
         let grid = VoxelGrid::full([n; 3], 1e-3);
-        let opts = BuildOptions::plain(config::deepest_level([n; 3]));
+        let opts = BuildOptions::plain(layout::deepest_level([n; 3]));
         let l = layout::build(&grid, &opts);
         let s = Summary::new(&l, 0.0, layout::validate(&l, &grid, &opts.densities));
         let bound = 8 * n as usize * n as usize;
@@ -80,7 +80,7 @@ fn the_default_scene_uses_add_subtract_and_a_region() {
     assert!(s.invariants.all());
     // The vessel is subtracted: its axis is empty inside the lobe.
     assert!(!scene.grid.occupied([40, 33, 21]));
-    let opts = BuildOptions::from_scene(&scene);
+    let opts = scene.build_options();
     let l = layout::build(&scene.grid, &opts);
     assert!(l.fixed_count() > 0, "the resting face is anchored");
 }
@@ -88,7 +88,7 @@ fn the_default_scene_uses_add_subtract_and_a_region() {
 #[test]
 fn anchored_vertices_are_those_in_the_anchor() {
     let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
-    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    let l = layout::build(&scene.grid, &scene.build_options());
     for v in 0..l.vertex_count() as u32 {
         assert_eq!(l.is_fixed(v), l.position(v)[2] == 0, "vertex {v}");
     }
@@ -99,7 +99,7 @@ fn capacity_for_topology_change_is_reserved() {
     let mut scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
     scene.capacity.elements = 3.0;
     scene.capacity.vertices = 1.5;
-    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    let l = layout::build(&scene.grid, &scene.build_options());
     assert!(l.element_capacity() >= 3 * l.element_count());
     assert!(l.vertex_capacity() * 2 >= 3 * l.vertex_count());
 }
@@ -114,7 +114,7 @@ fn materials_meeting_at_a_corner_stay_apart() {
         regions: [(shape: Sphere(center: (3.5, 3.5, 3.5), radius: 1.0), material: (density: 3000.0))],
     )"#;
     let scene = config::parse(src, Path::new("mixed.ron"), None).unwrap();
-    let opts = BuildOptions::from_scene(&scene);
+    let opts = scene.build_options();
     let l = layout::build(&scene.grid, &opts);
     assert!(layout::validate(&l, &scene.grid, &opts.densities).all());
     let e = l.element_at([3, 3, 3]).unwrap();

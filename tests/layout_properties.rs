@@ -63,7 +63,7 @@ fn volume() -> impl Strategy<Value = (VoxelGrid, u8)> {
                 2 => shape(dims).prop_map(Op::Subtract),
                 1 => (shape(dims), 1u8..=2).prop_map(|(s, m)| Op::Region(s, m)),
             ];
-            let deepest = grm::config::deepest_level(dims);
+            let deepest = grm::layout::deepest_level(dims);
             (
                 Just(dims),
                 Just(full),

@@ -13,7 +13,7 @@ fn the_mass_invariant_holds_on_the_largest_grid_accepted() {
     let dims = [1024, 1024, 64];
     assert_eq!(dims.iter().map(|&d| d as u64).product::<u64>(), MAX_VOXELS);
     let grid = VoxelGrid::full(dims, 1e-3);
-    let opts = BuildOptions::plain(grm::config::deepest_level(dims));
+    let opts = BuildOptions::plain(grm::layout::deepest_level(dims));
     let l = layout::build(&grid, &opts);
     let err = layout::mass_error(&l, &grid, &opts.densities);
     let tol = layout::mass_tolerance(&l);

@@ -2,8 +2,9 @@
 //! recovery from squashing and inversion, hanging at rest, and the tool's
 //! reaction.
 
-use grm::config::{Anchor, Capacity, Material};
 use grm::layout::{self, BuildOptions};
+use grm::layout::{Anchor, Capacity};
+use grm::model::Material;
 use grm::model::{self, Mode, Model, Params, State, Tool, ToolShape, WallClock, Workspace, phases};
 use grm::volume::VoxelGrid;
 
@@ -20,7 +21,7 @@ fn material(stiffness: f64, damping: f64) -> Material {
 
 fn model_of(grid: &VoxelGrid, anchors: Vec<Anchor>, mat: Material, params: Params) -> Model {
     let opts = BuildOptions {
-        max_level: grm::config::deepest_level(grid.dims()),
+        max_level: grm::layout::deepest_level(grid.dims()),
         densities: vec![mat.density],
         anchors,
         capacity: Capacity {

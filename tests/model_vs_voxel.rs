@@ -5,8 +5,9 @@
 
 use std::collections::HashMap;
 
-use grm::config::{Anchor, Capacity, Material};
 use grm::layout::{self, BuildOptions, Layout};
+use grm::layout::{Anchor, Capacity};
+use grm::model::Material;
 use grm::model::{self, Mode, Model, Params, State, Tool, ToolShape, WallClock, Workspace};
 use grm::volume::VoxelGrid;
 
@@ -68,7 +69,7 @@ fn press(l: &Layout) -> (Model, State) {
 
 #[test]
 fn grm_and_voxel_surfaces_agree_under_the_same_tool() {
-    let (grid, grm_layout) = layout(grm::config::deepest_level(DIMS));
+    let (grid, grm_layout) = layout(grm::layout::deepest_level(DIMS));
     let (_, vox_layout) = layout(0);
     assert!(grm_layout.element_count() * 2 < vox_layout.element_count());
     let (gm, gs) = press(&grm_layout);

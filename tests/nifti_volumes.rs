@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use grm::config::{self, ConfigError};
-use grm::layout::{self, BuildOptions};
+use grm::layout;
 
 /// A NIfTI-1 single-file image of u8 labels, `label(x, y, z)`.
 fn nifti_bytes(
@@ -102,7 +102,7 @@ fn labels_select_tissue_and_pixdim_gives_the_voxel_size() {
         let core = scene(dir.path(), &format!("label_file: \"{name}\", labels: [2]")).unwrap();
         assert_eq!(core.grid.occupied_count(), 4 * 4 * 4);
         assert!(core.grid.occupied([4, 3, 2]) && !core.grid.occupied([3, 3, 2]));
-        let opts = BuildOptions::from_scene(&all);
+        let opts = all.build_options();
         let l = layout::build(&all.grid, &opts);
         assert!(layout::validate(&l, &all.grid, &opts.densities).all());
     }
@@ -242,7 +242,7 @@ fn labels_map_label_values_to_named_materials() {
     assert_eq!(count(vessel), 4 * 4 * 4);
     assert_eq!(count(liver), 8 * 6 * 4 - 4 * 4 * 4);
     // The layout keeps the two materials apart and every invariant holds.
-    let opts = BuildOptions::from_scene(&s);
+    let opts = s.build_options();
     let l = layout::build(&s.grid, &opts);
     assert!(layout::validate(&l, &s.grid, &opts.densities).all());
     // A list still means: these labels, the scene's material.

@@ -13,7 +13,7 @@ use std::io::Read;
 use std::path::Path;
 use std::process::Command;
 
-use grm::layout::{self, BuildOptions};
+use grm::layout;
 use grm::model::Model;
 
 const SCENE: &str = "configs/scenes/liver-scan.ron";
@@ -80,7 +80,7 @@ fn the_scan_scene_has_both_materials_in_the_model() {
     assert!(scene.materials[vessel].stiffness > scene.materials[liver].stiffness);
     let c = scene.components.unwrap();
     assert_eq!((c.found, c.kept, c.dropped, c.voxels_dropped), (4, 1, 3, 3));
-    let opts = BuildOptions::from_scene(&scene);
+    let opts = scene.build_options();
     let l = layout::build(&scene.grid, &opts);
     assert!(layout::validate(&l, &scene.grid, &opts.densities).all());
     let mut per = vec![0usize; scene.materials.len()];

@@ -7,7 +7,7 @@ use std::cell::Cell;
 use std::path::Path;
 
 use grm::config;
-use grm::layout::{self, BuildOptions};
+use grm::layout;
 use grm::model::{self, Model, State, Tool, WallClock, Workspace};
 
 struct Counting;
@@ -48,7 +48,7 @@ fn allocations(f: impl FnOnce()) -> usize {
 #[test]
 fn a_step_allocates_nothing() {
     let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
-    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    let l = layout::build(&scene.grid, &scene.build_options());
     let m = Model::new(&l, &scene.materials, scene.params).unwrap();
     let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
     let tool = Tool::at(
@@ -81,7 +81,7 @@ fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
         ),
     ] {
         let scene = config::load(Path::new(scene)).unwrap();
-        let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+        let l = layout::build(&scene.grid, &scene.build_options());
         let mut m = Model::new(&l, &scene.materials, scene.params).unwrap();
         let (mut s, mut ws) = (State::new(&m), Workspace::new(&m));
         let mut cutter = Cutter::new(&l, &m, &scene.materials, &scene.anchors, scene.cut);

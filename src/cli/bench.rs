@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use grm::config::Scene;
 use grm::cut::{Cutter, ToolMode};
-use grm::layout::{self, BuildOptions};
+use grm::layout;
 use grm::model::{self, Model, Phases, State, Tool, ToolShape, WallClock, Workspace};
 use serde::Serialize;
 
@@ -86,7 +86,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     bounds::flag("--block", args.block.into(), bounds::BENCH_STEPS)?;
     let scene = super::inspect::load(args.scene.as_deref())?;
     let steps = args.steps;
-    let opts = BuildOptions::from_scene(&scene);
+    let opts = scene.build_options();
     let grm_layout = layout::build(&scene.grid, &opts);
     let voxel_layout = layout::build_voxel_model(&scene.grid, &opts);
     // Without gravity: under its own weight a block can sag away from the

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use grm::config::{bounds, trajectory};
 use grm::cut::Cutter;
-use grm::layout::{self, BuildOptions};
+use grm::layout;
 use grm::model::{Model, State, Tool, WallClock, Workspace};
 use serde::Serialize;
 
@@ -102,7 +102,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         traj.duration(),
         bounds::said(bounds::RUN_TICKS)
     );
-    let opts = BuildOptions::from_scene(&scene);
+    let opts = scene.build_options();
     let l = layout::build(&scene.grid, &opts);
     let mut model = Model::new(&l, &scene.materials, scene.params)?;
     let mut state = State::new(&model);

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use grm::config::{self, Scene};
-use grm::layout::{self, BuildOptions, Summary};
+use grm::layout::{self, Summary};
 use grm::volume::VoxelGrid;
 
 #[derive(clap::Args)]
@@ -25,7 +25,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let scene = load(args.scene.as_deref())?;
-    let mut opts = BuildOptions::from_scene(&scene);
+    let mut opts = scene.build_options();
     if args.voxel_model {
         opts.max_level = 0;
     }
@@ -99,7 +99,7 @@ fn generated(kind: &str, n: u32) -> Scene {
     scene.material_names.truncate(1);
     scene.components = None;
     scene.anchors.clear();
-    scene.max_level = config::deepest_level(dims);
+    scene.max_level = layout::deepest_level(dims);
     // The loop's defaults, not the organ's (which runs at half speed).
     scene.realtime = grm::rt::RtParams {
         rate_hz: 1.0 / scene.params.timestep,

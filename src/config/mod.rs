@@ -18,8 +18,10 @@ pub mod trajectory;
 use std::path::{Path, PathBuf};
 
 pub use error::{ConfigError, Location};
-pub use resolve::{MAX_MATERIALS, deepest_level};
+pub use resolve::MAX_MATERIALS;
 
+use crate::layout::{Anchor, BuildOptions, Capacity};
+use crate::model::Material;
 use crate::volume::VoxelGrid;
 
 /// The scene `grm` uses when none is given: an organ-like body built with
@@ -73,47 +75,16 @@ pub struct Scene {
     pub realtime: crate::rt::RtParams,
 }
 
-/// Checked material constants.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Material {
-    /// Restoring stiffness per vertex, N/m (> 0).
-    pub stiffness: f64,
-    /// Velocity damping rate, 1/s (>= 0).
-    pub damping: f64,
-    /// Mass density, kg/m³ (> 0).
-    pub density: f64,
-    /// Tearing force threshold of a face connection, N (> 0).
-    pub separation_threshold: f64,
-}
-
-/// A region whose vertices are held fixed, in voxel coordinates.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Anchor {
-    /// `min <= p <= max` on every axis.
-    Box { min: [f64; 3], max: [f64; 3] },
-    /// `(p - point) · normal <= 0`, `normal` of unit length.
-    HalfSpace { point: [f64; 3], normal: [f64; 3] },
-}
-
-impl Anchor {
-    /// True when lattice point `p` (voxel coordinates) is held by this
-    /// anchor. Points on the boundary are held.
-    pub fn holds(&self, p: [f64; 3]) -> bool {
-        match *self {
-            Anchor::Box { min, max } => (0..3).all(|a| p[a] >= min[a] && p[a] <= max[a]),
-            Anchor::HalfSpace { point, normal } => {
-                (0..3).map(|a| (p[a] - point[a]) * normal[a]).sum::<f64>() <= 1e-9
-            }
+impl Scene {
+    /// The options the scene's layout is built with.
+    pub fn build_options(&self) -> BuildOptions {
+        BuildOptions {
+            max_level: self.max_level,
+            densities: self.materials.iter().map(|m| m.density).collect(),
+            anchors: self.anchors.clone(),
+            capacity: self.capacity,
         }
     }
-}
-
-/// Capacity reserved at start-up, as multiples of the initial counts
-/// (each in `1.0..=64.0`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Capacity {
-    pub elements: f64,
-    pub vertices: f64,
 }
 
 /// Reads and checks the scene file at `path`. Relative paths inside it

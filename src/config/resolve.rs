@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::Scene;
 use super::bounds;
 use super::check::{Ctx, P};
 use super::error::ConfigError;
@@ -11,8 +12,8 @@ use super::raw::{
     AnchorFile, MaterialFile, MaterialPatch, ModeFile, ModelFile, SceneFile, ShapeOp, ToolFile,
     ToolShapeFile, Units, VolumeFile,
 };
-use super::{Anchor, Capacity, Material, Scene};
-use crate::model::{Mode, Params, ToolShape};
+use crate::layout::{Anchor, Capacity, deepest_level};
+use crate::model::{Material, Mode, Params, ToolShape};
 use crate::volume::{self, EMPTY, MAX_DIM, MAX_VOXELS, Shape, VoxelGrid};
 
 /// Largest number of materials: the scene's plus one per region.
@@ -299,13 +300,6 @@ fn cut_params(
         tear_sweep: sweep as u32,
         tearing: c.tearing,
     })
-}
-
-/// The deepest level whose blocks fit in a grid of `dims`:
-/// `floor(log2(max(dims)))`.
-pub fn deepest_level(dims: [u32; 3]) -> u8 {
-    let m = dims.iter().copied().max().unwrap_or(1).max(1);
-    (31 - m.leading_zeros()) as u8
 }
 
 type LabelSource = Option<PathBuf>;

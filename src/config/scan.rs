@@ -5,11 +5,11 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::Material;
 use super::check::{Ctx, P, num};
 use super::error::ConfigError;
 use super::raw::{LabelsFile, MaterialPatch, VolumeFile};
 use super::resolve::{MAX_MATERIALS, patch};
+use crate::model::Material;
 use crate::volume::{self, ComponentReport, ComponentRule, MAX_VOXELS, ScanRule, VoxelGrid};
 
 /// Names of the scene's material and its regions' (`n` in all).

@@ -36,8 +36,9 @@ mod separate;
 pub mod surface;
 mod topo;
 
-use crate::config::{Anchor, Material};
+use crate::layout::Anchor;
 use crate::layout::Layout;
+use crate::model::Material;
 use crate::model::{Full, LaneRef, Model, PhaseClock, State, StepReport, Tool, Workspace};
 
 pub use check::{Check, MASS_TOLERANCE};

@@ -363,9 +363,10 @@ impl TopologyScan {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{Anchor, Capacity, Material};
     use crate::cut::{Budget, CutParams, ToolMode};
     use crate::layout::{self, BuildOptions};
+    use crate::layout::{Anchor, Capacity};
+    use crate::model::Material;
     use crate::model::{Mode, Model, Params, State, Tool, ToolShape, WallClock, Workspace};
     use crate::volume::VoxelGrid;
 
@@ -384,7 +385,7 @@ mod tests {
             normal: [0.0, 0.0, 1.0],
         }];
         let opts = BuildOptions {
-            max_level: crate::config::deepest_level(grid.dims()),
+            max_level: crate::layout::deepest_level(grid.dims()),
             densities: vec![mat.density],
             anchors: anchors.clone(),
             capacity: Capacity {

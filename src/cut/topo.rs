@@ -5,9 +5,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{CutParams, Cutter, Grasp, Home, refine};
-use crate::config::{Anchor, Material};
+use crate::layout::Anchor;
 use crate::layout::groups::{around, voxel_groups};
 use crate::layout::{Layout, octant};
+use crate::model::Material;
 use crate::model::{Full, Model, RestElement, State};
 
 /// Momentum of the vertices an edit touches, before it touched them, so

@@ -6,51 +6,12 @@ use super::corners::{corner_bits, point_of_bit};
 use super::groups::{NO_ELEMENT, around, face_connected, voxel_groups};
 use super::levels::level_field;
 use super::lut::Lut;
+use super::options::BuildOptions;
 use super::{ElementsAt, Layout, WHOLE, octant};
-use crate::config::{Anchor, Capacity, Scene};
 use crate::volume::{EMPTY, VoxelGrid};
 
-/// What a layout needs besides the grid.
-#[derive(Debug, Clone)]
-pub struct BuildOptions {
-    /// Deepest element level (0 gives the full voxel model).
-    pub max_level: u8,
-    /// Density per material index, kg/m³.
-    pub densities: Vec<f64>,
-    /// Vertices inside any of these are fixed.
-    pub anchors: Vec<Anchor>,
-    /// Room reserved for later topology change.
-    pub capacity: Capacity,
-}
-
-impl BuildOptions {
-    /// The options a scene gives.
-    pub fn from_scene(scene: &Scene) -> Self {
-        Self {
-            max_level: scene.max_level,
-            densities: scene.materials.iter().map(|m| m.density).collect(),
-            anchors: scene.anchors.clone(),
-            capacity: scene.capacity,
-        }
-    }
-
-    /// Deepest level `max_level`, one material of density 1000 kg/m³, no
-    /// anchors, no extra capacity (for tests and generated volumes).
-    pub fn plain(max_level: u8) -> Self {
-        Self {
-            max_level,
-            densities: vec![1000.0],
-            anchors: Vec::new(),
-            capacity: Capacity {
-                elements: 1.0,
-                vertices: 1.0,
-            },
-        }
-    }
-}
-
 /// The gradational layout of `grid`. `opts.max_level` must not exceed
-/// [`crate::config::deepest_level`] of the grid (the scene loader checks
+/// [`super::deepest_level`] of the grid (the scene loader checks
 /// this) and every material code in the grid needs a density.
 pub fn build(grid: &VoxelGrid, opts: &BuildOptions) -> Layout {
     let (lam, rounds) = level_field(grid, opts.max_level);

@@ -569,7 +569,7 @@ mod tests {
         for (n, d) in dims.iter().enumerate() {
             for seed in 0..16u64 {
                 let g = random_grid(seed * 31 + n as u64, *d, seed as usize * 2);
-                let top = crate::config::deepest_level(*d);
+                let top = crate::layout::deepest_level(*d);
                 for max_level in [1, 2, top] {
                     let max_level = max_level.min(top);
                     let (fast, _) = level_field(&g, max_level);

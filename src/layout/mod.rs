@@ -26,12 +26,14 @@ mod corners;
 pub(crate) mod groups;
 mod levels;
 pub mod lut;
+mod options;
 mod summary;
 mod validate;
 
-pub use build::{BuildOptions, build, build_voxel_model};
+pub use build::{build, build_voxel_model};
 pub(crate) use corners::corner_bits as corner_bits_of;
 pub use lut::Lut;
+pub use options::{Anchor, BuildOptions, Capacity, deepest_level};
 pub use summary::{Summary, VerticesPerElement};
 pub use validate::{Invariants, mass_error, mass_tolerance, validate};
 

@@ -378,12 +378,13 @@ mod tests {
     //! Each invariant, shown to fail on a layout broken in its way.
 
     use super::*;
-    use crate::layout::build::{BuildOptions, build, build_from_levels};
+    use crate::layout::BuildOptions;
+    use crate::layout::build::{build, build_from_levels};
     use crate::layout::lut::NONE;
 
     fn cube(n: u32) -> (VoxelGrid, BuildOptions) {
         let g = VoxelGrid::full([n; 3], 1e-3);
-        (g, BuildOptions::plain(crate::config::deepest_level([n; 3])))
+        (g, BuildOptions::plain(crate::layout::deepest_level([n; 3])))
     }
 
     #[test]

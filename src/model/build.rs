@@ -8,8 +8,8 @@
 
 use std::fmt;
 
+use super::Material;
 use super::{Batch, LANES, Model, Params, Tile};
-use crate::config::Material;
 use crate::layout::Layout;
 
 /// Why a model cannot be built.

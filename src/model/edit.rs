@@ -15,9 +15,9 @@
 
 use std::fmt;
 
+use super::Material;
 use super::build::{MAX_OPEN_N, add_moment, rest_offset};
 use super::{Batch, LANES, Mode, Model, Params, State};
-use crate::config::Material;
 
 /// Where an element lives: a batch and a lane in it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

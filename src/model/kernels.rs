@@ -881,8 +881,9 @@ pub fn elastic_energy(model: &Model, ws: &Workspace) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{Capacity, Material};
+    use crate::layout::Capacity;
     use crate::layout::{self, BuildOptions};
+    use crate::model::Material;
     use crate::model::Params;
     use crate::volume::VoxelGrid;
 

@@ -32,6 +32,7 @@
 mod build;
 mod edit;
 mod kernels;
+mod material;
 mod params;
 mod step;
 mod tool;
@@ -39,6 +40,7 @@ mod tool;
 pub use build::ModelError;
 pub use edit::{Full, LaneRef, RestElement};
 pub use kernels::{Kernel, force_kernel, kernel};
+pub use material::Material;
 pub use params::{Mode, Params};
 pub use step::{PhaseClock, Phases, StepReport, WallClock, step};
 pub use tool::{Feedback, Tool, ToolShape};

@@ -14,7 +14,7 @@ use super::{ClockKind, RtParams};
 use crate::config::Scene;
 use crate::config::trajectory::Trajectory;
 use crate::cut::{Budget, CutReport, Cutter, ToolMode};
-use crate::layout::{self, BuildOptions};
+use crate::layout;
 use crate::model::{self, LANES, Model, PhaseClock, Phases, State, Tool, ToolShape, Workspace};
 
 /// Ticks of stats the ring keeps by default (a minute at 1 kHz).
@@ -216,7 +216,7 @@ impl Sim {
     /// buffer the loop uses; returns the loop and the senders of its
     /// input channels.
     pub fn new(scene: &Scene, opts: SimOptions) -> anyhow::Result<(Sim, Controls)> {
-        let bo = BuildOptions::from_scene(scene);
+        let bo = scene.build_options();
         let l = if opts.voxel_model {
             layout::build_voxel_model(&scene.grid, &bo)
         } else {

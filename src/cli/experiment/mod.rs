@@ -300,7 +300,7 @@ fn prepare(
         v => generated(v)?,
     };
     if let Some(l) = p.max_level {
-        scene.max_level = l.min(config::deepest_level(scene.grid.dims()));
+        scene.max_level = l.min(grm::layout::deepest_level(scene.grid.dims()));
     }
     super::run::override_timing(&mut scene, p.rate_hz, p.budget_us)?;
     if let Some(s) = x.time_scale {
