@@ -35,6 +35,7 @@
 //!
 //! See `docs/` for the design of each part and the figures measured.
 
+pub mod bounds;
 pub mod config;
 pub mod cut;
 pub mod ipc;

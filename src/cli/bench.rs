@@ -81,7 +81,7 @@ struct Report {
 const WARMUP: u32 = 100;
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    use grm::config::bounds;
+    use grm::bounds;
     bounds::flag("--steps", args.steps.into(), bounds::BENCH_STEPS)?;
     bounds::flag("--block", args.block.into(), bounds::BENCH_STEPS)?;
     let scene = super::inspect::load(args.scene.as_deref())?;

@@ -7,7 +7,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use grm::config::{bounds, trajectory};
+use grm::bounds;
+use grm::config::trajectory;
 use grm::cut::Cutter;
 use grm::layout;
 use grm::model::{Model, State, Tool, WallClock, Workspace};

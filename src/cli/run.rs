@@ -7,7 +7,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use grm::config::{self, bounds, trajectory};
+use grm::bounds;
+use grm::config::{self, trajectory};
 use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions, record};
 
 use super::output::{self, OutFile};

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::error::{ConfigError, Location};
 use super::locate::{self, Seg};
+use crate::bounds::num;
 
 /// Context for errors: the text and the name of the file being resolved.
 pub(crate) struct Ctx<'a> {
@@ -102,14 +103,5 @@ impl Ctx<'_> {
             }
         }
         Ok(v)
-    }
-}
-
-/// A bound as people write it: `1000`, `0.5`, `1e-6`, `1e9`.
-pub(crate) fn num(x: f64) -> String {
-    if x != 0.0 && !(1e-3..1e5).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
     }
 }

@@ -5,7 +5,6 @@
 //! unknown key, a missing key, a wrong type or a value out of range is a
 //! [`ConfigError`] that names the file, `line:column` and key path.
 
-pub mod bounds;
 mod check;
 mod error;
 mod hash;

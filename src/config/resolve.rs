@@ -5,13 +5,13 @@
 use std::path::{Path, PathBuf};
 
 use super::Scene;
-use super::bounds;
 use super::check::{Ctx, P};
 use super::error::ConfigError;
 use super::raw::{
     AnchorFile, MaterialFile, MaterialPatch, ModeFile, ModelFile, SceneFile, ShapeOp, ToolFile,
     ToolShapeFile, Units, VolumeFile,
 };
+use crate::bounds;
 use crate::layout::{Anchor, Capacity, deepest_level};
 use crate::model::{Material, Mode, Params, ToolShape};
 use crate::volume::{self, EMPTY, MAX_DIM, MAX_VOXELS, Shape, VoxelGrid};
@@ -560,7 +560,7 @@ fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, Config
 /// Allowed ranges of the model keys.
 pub const TIMESTEP: (f64, bool, f64) = (0.0, true, 0.1);
 pub const ALPHA: (f64, bool, f64) = (0.0, true, 1.0);
-pub use super::bounds::GRAVITY;
+pub use crate::bounds::GRAVITY;
 
 fn model_params(ctx: &Ctx, p: &P, m: &ModelFile) -> Result<Params, ConfigError> {
     let mode = match m.mode {

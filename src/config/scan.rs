@@ -5,10 +5,11 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::check::{Ctx, P, num};
+use super::check::{Ctx, P};
 use super::error::ConfigError;
 use super::raw::{LabelsFile, MaterialPatch, VolumeFile};
 use super::resolve::{MAX_MATERIALS, patch};
+use crate::bounds::num;
 use crate::model::Material;
 use crate::volume::{self, ComponentReport, ComponentRule, MAX_VOXELS, ScanRule, VoxelGrid};
 

@@ -5,10 +5,10 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::bounds;
 use super::check::{Ctx, P};
 use super::error::{ConfigError, Location};
 use super::raw::{ToolShapeFile, Units};
+use crate::bounds;
 use crate::model::ToolShape;
 
 /// What a trajectory file says.

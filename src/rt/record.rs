@@ -40,7 +40,7 @@ use anyhow::{Context, bail};
 use crossbeam_channel::{Receiver, Sender, bounded};
 
 use super::input::{Command, Pose};
-use crate::config::bounds;
+use crate::bounds;
 use crate::cut::ToolMode;
 use crate::model::ToolShape;
 

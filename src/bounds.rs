@@ -4,10 +4,9 @@
 //! allocated. `docs/config.md` lists them.
 //!
 //! Whole numbers are `(lo, hi)`, inclusive; reals are `(lo, lo excluded,
-//! hi)`, as [`super::check::Ctx::int`] and [`super::check::Ctx::range`]
-//! take them.
-
-use super::check::num;
+//! hi)`, as the scene checks (`config`) take them. A foundation beside
+//! `volume`: the file (`config`), the recordings (`rt::record`) and the
+//! command line (`cli`) all check against these.
 
 /// A whole-number range `lo..=hi`.
 pub type Ints = (i64, i64);
@@ -50,6 +49,15 @@ pub const GRAVITY: Reals = (-1000.0, false, 1000.0);
 /// keep theirs within 1 km).
 pub const TOOL_RADIUS_M: Reals = (0.0, true, 1e7);
 pub const TOOL_HALF_LENGTH_M: Reals = (0.0, false, 1e7);
+
+/// A bound as people write it: `1000`, `0.5`, `1e-6`, `1e9`.
+pub(crate) fn num(x: f64) -> String {
+    if x != 0.0 && !(1e-3..1e5).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
 
 /// Whether `v` is in the whole-number range `r`.
 pub fn holds(r: Ints, v: u64) -> bool {
