@@ -34,7 +34,7 @@ fn poses_in_feedback_stats_and_snapshots_out_control_stops() {
     let nv = sim.model.vertex_count();
     let run_opts = RunOptions {
         ticks: Some(20_000),
-        ipc: Some(opts.clone()),
+        outlet: Some(ipc::outlet(opts.clone())),
         ..RunOptions::default()
     };
     let loop_thread = std::thread::spawn(move || rt::run(sim, controls, run_opts, None));

@@ -116,7 +116,7 @@ fn issue_13_every_one_of_120_attaches_moves_the_tool_and_gets_feedback() {
     let progress = sim.progress.clone();
     let run_opts = RunOptions {
         seconds: Some(600.0),
-        ipc: Some(opts.clone()),
+        outlet: Some(ipc::outlet(opts.clone())),
         ..RunOptions::default()
     };
     let loop_thread = std::thread::spawn(move || rt::run(sim, controls, run_opts, None));

@@ -289,14 +289,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             scheduling: !args.no_rt,
             progress: true,
             feed: if clock == ClockKind::Real { traj } else { None },
-            ipc: ipc_on.then(|| grm::ipc::IpcOptions {
-                prefix: args
-                    .ipc_prefix
-                    .clone()
-                    .unwrap_or_else(|| scene.name.clone()),
-                file_prefix: args.ipc_file_prefix.clone(),
-                snapshot_every: args.snapshot_every,
-                topology_chunk: args.topology_chunk,
+            outlet: ipc_on.then(|| {
+                grm::ipc::outlet(grm::ipc::IpcOptions {
+                    prefix: args
+                        .ipc_prefix
+                        .clone()
+                        .unwrap_or_else(|| scene.name.clone()),
+                    file_prefix: args.ipc_file_prefix.clone(),
+                    snapshot_every: args.snapshot_every,
+                    topology_chunk: args.topology_chunk,
+                })
             }),
         },
         Some(stop),

@@ -32,7 +32,7 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use crate::cut::ToolMode;
 use crate::cut::surface::{self, TopologyScan};
 use crate::rt::stats::TickRecord;
-use crate::rt::{Command, Controls, Outlet, TickOut};
+use crate::rt::{Command, Controls, MakeOutlet, Outlet, OutletCounts, TickOut};
 
 /// Samples a subscriber may hold before its oldest are overwritten, per
 /// service: 4 s of stats at 1 kHz (a logger can be descheduled for a
@@ -68,29 +68,6 @@ pub struct IpcOptions {
     /// Voxels a topology pass gathers per tick, and an eighth as many
     /// elements (0: no topology).
     pub topology_chunk: u32,
-}
-
-/// What the ports did, for the report.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct IpcCounts {
-    pub poses: u64,
-    pub commands: u64,
-    /// Control messages whose command is not one of the loop's.
-    pub unknown_commands: u64,
-    pub published: u64,
-    /// Samples not sent (the channel to the publisher thread full, no free
-    /// snapshot buffer, no sample to loan) and commands the loop's channel
-    /// could not take.
-    pub dropped: u64,
-    pub snapshots: u64,
-    /// Topologies published.
-    pub topologies: u64,
-    /// Receives on the pose and control services that failed (the
-    /// loop's side of a connection to a new client could not be made, or
-    /// a connection broke); that tick takes nothing more from the service.
-    pub receive_errors: u64,
-    /// Elements and voxels the topology passes gathered.
-    pub topology_work: u64,
 }
 
 type Factory<P, H = ()> = PubSubFactory<ipc::Service, P, H>;
@@ -209,7 +186,7 @@ pub struct Ports {
     control: Subscriber<ipc::Service, msg::Control, ()>,
     out: crossbeam_channel::Sender<Out>,
     free: crossbeam_channel::Receiver<Box<[f32]>>,
-    publisher: Option<std::thread::JoinHandle<anyhow::Result<IpcCounts>>>,
+    publisher: Option<std::thread::JoinHandle<anyhow::Result<OutletCounts>>>,
     snapshot_every: u32,
     last_mode: u8,
     /// A snapshot buffer whose hand-over failed, used first next time.
@@ -222,7 +199,7 @@ pub struct Ports {
     /// its own, made and dropped there.
     pose_nudge: Nudge,
     nudge_inputs: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    pub counts: IpcCounts,
+    pub counts: OutletCounts,
 }
 
 /// iceoryx2's configuration for `opts` (its file prefix).
@@ -426,7 +403,7 @@ impl Ports {
             topology,
             pose_nudge: Nudge::default(),
             nudge_inputs,
-            counts: IpcCounts::default(),
+            counts: OutletCounts::default(),
         })
     }
 
@@ -499,7 +476,7 @@ impl Ports {
 
     /// Sends the last record (it had no next tick to carry it), waits for
     /// the publisher thread, and adds up what both sides did.
-    pub fn finish(&mut self, last: Option<&TickRecord>) -> anyhow::Result<IpcCounts> {
+    pub fn finish(&mut self, last: Option<&TickRecord>) -> anyhow::Result<OutletCounts> {
         if let Some(r) = last {
             let _ = self.hand(Out::Stats(*r));
         }
@@ -510,7 +487,7 @@ impl Ports {
             Some(h) => h
                 .join()
                 .map_err(|_| anyhow::anyhow!("the publisher thread panicked"))??,
-            None => IpcCounts::default(),
+            None => OutletCounts::default(),
         };
         let mut c = self.counts;
         c.published += out.published;
@@ -540,7 +517,7 @@ fn publish_thread(
     free: crossbeam_channel::Sender<Box<[f32]>>,
     ready: crossbeam_channel::Sender<anyhow::Result<()>>,
     nudge_inputs: std::sync::Arc<std::sync::atomic::AtomicBool>,
-) -> anyhow::Result<IpcCounts> {
+) -> anyhow::Result<OutletCounts> {
     // Started from the loop's thread, this one inherited its pinning and
     // SCHED_FIFO: give both up, so that it never holds the loop's CPU.
     let param = libc::sched_param { sched_priority: 0 };
@@ -599,7 +576,7 @@ fn publish_thread(
             anyhow::bail!("{msg}");
         }
     };
-    let mut c = IpcCounts::default();
+    let mut c = OutletCounts::default();
     let mut connected = std::time::Instant::now();
     // Per output publisher: does it reach fewer subscribers than are
     // registered? Then a connection failed, and it is nudged.
@@ -721,7 +698,29 @@ fn mode_command(mode: u8) -> Option<Command> {
     })
 }
 
+/// The ports of `opts` as the loop's outlet, made on the loop's thread
+/// when [`crate::rt::run`] starts (`RunOptions::outlet`).
+pub fn outlet(opts: IpcOptions) -> MakeOutlet {
+    Box::new(move |sim| {
+        let ports = Ports::new(&opts, &sim.model, &sim.cutter)?;
+        eprintln!(
+            "ipc: services {}/{{stats,feedback,snapshot,pose,control}}",
+            opts.prefix
+        );
+        Ok(Box::new(ports))
+    })
+}
+
 impl Outlet for Ports {
+    fn unknown_commands(&self) -> u64 {
+        self.counts.unknown_commands
+    }
+
+    fn finish(&mut self, last: Option<&TickRecord>) -> anyhow::Result<Option<OutletCounts>> {
+        use anyhow::Context;
+        Ports::finish(self, last).context("ipc").map(Some)
+    }
+
     fn poll(&mut self, controls: &Controls) {
         loop {
             let s = match self.control.receive() {

@@ -20,7 +20,8 @@
 //!    counts it (`record_dropped`), and a recording with drops is refused
 //!    by replay. No locks, no I/O, no system calls but the clock. An
 //!    [`Outlet`]'s `poll` and `publish` run inside the tick under the same
-//!    rules: the shared-memory ports ([`crate::ipc::Ports`]) receive on
+//!    rules: the shared-memory ports (`grm::ipc::Ports`, a layer above;
+//!    the CLI hands them in through [`RunOptions::outlet`]) receive on
 //!    the loop's thread and hand what they send to a publisher thread
 //!    (`tests/step_allocates_nothing.rs` counts those ticks too).
 //! 3. **Absolute deadlines.** Tick `k` is scheduled at a multiple of the
@@ -77,18 +78,61 @@ pub struct TickOut<'a> {
 }
 
 /// Where a tick's inputs come from and its results go, besides the
-/// channels: shared memory ([`crate::ipc::Ports`]), or nothing (`()`).
-/// Both calls are inside the tick and timed with it: they must not
-/// allocate or wait.
+/// channels: shared memory (`grm::ipc::Ports`, which implements this
+/// trait a layer above), or nothing (`()`). `poll` and `publish` are
+/// inside the tick and timed with it: they must not allocate or wait.
 pub trait Outlet {
     /// Before the tick takes its inputs: bring what arrived into the
     /// loop's channels.
     fn poll(&mut self, _controls: &Controls) {}
     /// While the tick publishes.
     fn publish(&mut self, _out: &TickOut<'_>) {}
+    /// Messages taken so far whose command is not one of the loop's
+    /// (read after each tick, for the progress counters).
+    fn unknown_commands(&self) -> u64 {
+        0
+    }
+    /// After the last tick, outside the contract: send what is left (the
+    /// last tick's record, complete), stop, and say what the outlet did
+    /// (`None`: nothing to report).
+    fn finish(
+        &mut self,
+        _last: Option<&stats::TickRecord>,
+    ) -> anyhow::Result<Option<OutletCounts>> {
+        Ok(None)
+    }
 }
 
 impl Outlet for () {}
+
+/// Makes a run's outlet on the loop's own thread, from the loop as made
+/// (shared-memory ports may not cross threads). [`run`] calls it before
+/// the first tick; an error ends the run before it starts.
+pub type MakeOutlet = Box<dyn FnOnce(&Sim) -> anyhow::Result<Box<dyn Outlet>> + Send>;
+
+/// What an outlet did, for the report's `ipc` key (the shared-memory
+/// ports fill it).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct OutletCounts {
+    pub poses: u64,
+    pub commands: u64,
+    /// Control messages whose command is not one of the loop's.
+    pub unknown_commands: u64,
+    pub published: u64,
+    /// Samples not sent (the channel to the publisher thread full, no free
+    /// snapshot buffer, no sample to loan) and commands the loop's channel
+    /// could not take.
+    pub dropped: u64,
+    pub snapshots: u64,
+    /// Topologies published.
+    pub topologies: u64,
+    /// Receives on the pose and control services that failed (the
+    /// loop's side of a connection to a new client could not be made, or
+    /// a connection broke); that tick takes nothing more from the service.
+    pub receive_errors: u64,
+    /// Elements and voxels the topology passes gathered.
+    pub topology_work: u64,
+}
 
 /// Which clock a run keeps time on.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

@@ -136,7 +136,7 @@ pub struct Report {
     pub scheduling: Scheduling,
     pub costs_measured: CostsMeasured,
     /// What the shared-memory ports did (`null` without them).
-    pub ipc: Option<crate::ipc::IpcCounts>,
+    pub ipc: Option<super::OutletCounts>,
     /// The invariants at the end (`null` until [`Sim::invariants`] has
     /// been asked: `rt::run` and `rt::replay` do, after the loop).
     pub invariants: Option<InvariantsReport>,
@@ -226,7 +226,7 @@ impl Sim {
             record_dropped: t.record_dropped,
             state_hash: format!("{:016x}", self.state_hash()),
             scheduling,
-            ipc: self.ipc_counts,
+            ipc: self.outlet_counts,
             invariants: None,
             costs_measured: CostsMeasured {
                 elastic_ns: per(t.ns.elastic, t.work.elastic),

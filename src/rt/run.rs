@@ -20,7 +20,7 @@ use crate::config::trajectory::Trajectory;
 pub const FIFO_PRIORITY: i32 = 80;
 
 /// How long a run goes and what it prints.
-#[derive(Debug, Clone, Default)]
+#[derive(Default)]
 pub struct RunOptions {
     /// Stop after this many ticks.
     pub ticks: Option<u64>,
@@ -33,8 +33,10 @@ pub struct RunOptions {
     /// On the real clock: feed this trajectory's poses from a thread of
     /// its own, at the loop's rate.
     pub feed: Option<Trajectory>,
-    /// Shared-memory services to publish to and take inputs from.
-    pub ipc: Option<crate::ipc::IpcOptions>,
+    /// Makes what the loop publishes to and takes inputs from besides
+    /// its channels (the CLI's shared-memory ports: `grm::ipc::outlet`),
+    /// on the loop's thread.
+    pub outlet: Option<super::MakeOutlet>,
 }
 
 /// Lets the calling thread run on the CPUs `cpus` only.
@@ -137,7 +139,7 @@ pub fn run(
     let limit_ticks = opts.ticks.unwrap_or(u64::MAX);
     let limit_ns = opts.seconds.map_or(u64::MAX, |s| (s * 1e9) as u64);
     let sched = opts.scheduling;
-    let ipc = opts.ipc.clone();
+    let make_outlet = opts.outlet;
     let origin_rt = origin.clone();
     let rt = std::thread::Builder::new()
         .name("grm-rt".into())
@@ -152,33 +154,24 @@ pub fn run(
                 }
             };
             eprintln!("{}", s.summary);
-            // The ports are made here: they may not cross threads.
-            let mut ports = match ipc
-                .as_ref()
-                .map(|o| crate::ipc::Ports::new(o, &sim.model, &sim.cutter))
-                .transpose()
-            {
-                Ok(p) => p,
+            // The outlet is made here: shared-memory ports may not cross
+            // threads.
+            let mut outlet = match make_outlet.map(|make| make(&sim)).transpose() {
+                Ok(o) => o,
                 Err(e) => {
                     sim.progress.done.store(true, Relaxed);
                     return Err(e);
                 }
             };
-            if let Some(o) = &ipc {
-                eprintln!(
-                    "ipc: services {}/{{stats,feedback,snapshot,pose,control}}",
-                    o.prefix
-                );
-            }
             sim.restart_clock();
             if let RunClock::Real { origin } = sim.clock {
                 origin_rt.store(origin, Relaxed);
             }
             while sim.ticks() < limit_ticks && sim.next_start_ns() < limit_ns {
-                let r = match ports.as_mut() {
+                let r = match outlet.as_mut() {
                     Some(p) => {
-                        let r = sim.tick_with(p);
-                        let n = p.counts.unknown_commands;
+                        let r = sim.tick_with(p.as_mut());
+                        let n = p.unknown_commands();
                         sim.progress.unknown_commands.store(n, Relaxed);
                         r
                     }
@@ -189,10 +182,10 @@ pub fn run(
                 }
             }
             sim.end_recording();
-            if let Some(p) = ports.as_mut() {
+            if let Some(p) = outlet.as_mut() {
                 match p.finish(sim.stats().last()) {
-                    Ok(c) => sim.ipc_counts = Some(c),
-                    Err(e) => eprintln!("ipc: {e:#}"),
+                    Ok(c) => sim.outlet_counts = c,
+                    Err(e) => eprintln!("{e:#}"),
                 }
             }
             sim.progress.done.store(true, Relaxed);

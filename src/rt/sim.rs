@@ -207,8 +207,8 @@ pub struct Sim {
     pub(crate) vertices_start: usize,
     pub(crate) voxel_model: bool,
     pub(crate) scene_name: String,
-    /// What the shared-memory ports did, when there were any.
-    pub ipc_counts: Option<crate::ipc::IpcCounts>,
+    /// What the run's outlet did, when it had one that counts.
+    pub outlet_counts: Option<super::OutletCounts>,
 }
 
 impl Sim {
@@ -276,7 +276,7 @@ impl Sim {
             vertices_start,
             voxel_model: opts.voxel_model,
             scene_name: scene.name.clone(),
-            ipc_counts: None,
+            outlet_counts: None,
             params,
             model,
             state,
@@ -431,7 +431,7 @@ impl Sim {
 
     /// [`Sim::tick`], with `outlet` polled before the inputs are taken and
     /// given the tick's results when it publishes.
-    pub fn tick_with(&mut self, outlet: &mut impl super::Outlet) -> Option<TickRecord> {
+    pub fn tick_with(&mut self, outlet: &mut (impl super::Outlet + ?Sized)) -> Option<TickRecord> {
         let start = self.next_start;
         self.clock.wait_until(start, self.params.spin_ns);
         let woke = self.clock.now_ns();
@@ -531,7 +531,7 @@ impl Sim {
         woke: u64,
         steps: u32,
         exact: Option<(u32, u32)>,
-        outlet: &mut impl super::Outlet,
+        outlet: &mut (impl super::Outlet + ?Sized),
     ) -> TickRecord {
         let tool = self.tool();
         if steps > 0 && steps != self.substeps {

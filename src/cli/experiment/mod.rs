@@ -356,7 +356,7 @@ fn run_point(
             scheduling,
             progress: false,
             feed: if clock == ClockKind::Real { traj } else { None },
-            ipc: None,
+            outlet: None,
         },
         None,
     )?;
