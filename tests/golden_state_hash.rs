@@ -47,7 +47,7 @@ fn the_cube_32_scalpel_run_ends_in_its_golden_state_on_every_kernel() {
             &scene,
             SimOptions {
                 clock: ClockKind::Virtual,
-                trajectory: Some(traj.clone()),
+                trajectory: Some(std::sync::Arc::new(traj.clone())),
                 ..SimOptions::default()
             },
         )

@@ -26,7 +26,7 @@ fn virtual_sim(s: &Scene, t: Option<trajectory::Trajectory>) -> (Sim, rt::Contro
         s,
         SimOptions {
             clock: ClockKind::Virtual,
-            trajectory: t,
+            trajectory: t.map(|t| -> std::sync::Arc<dyn rt::Script> { std::sync::Arc::new(t) }),
             ..SimOptions::default()
         },
     )
@@ -302,7 +302,7 @@ fn record_run(
         s,
         SimOptions {
             clock,
-            trajectory: Some(t.clone()),
+            trajectory: Some(std::sync::Arc::new(t.clone())),
             ..SimOptions::default()
         },
     )
@@ -345,7 +345,7 @@ fn record_run(
             c,
             rt::RunOptions {
                 ticks: Some(ticks),
-                feed: Some(t),
+                feed: Some(std::sync::Arc::new(t)),
                 ..rt::RunOptions::default()
             },
             None,

@@ -145,7 +145,7 @@ fn loop_ticks_allocate_nothing_on_either_clock() {
             &scene,
             SimOptions {
                 clock,
-                trajectory: Some(traj.clone()),
+                trajectory: Some(std::sync::Arc::new(traj.clone())),
                 ..SimOptions::default()
             },
         )

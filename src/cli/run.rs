@@ -229,13 +229,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ),
     };
     check_counts(&args, seconds, &scene)?;
+    // The loop takes the trajectory as its scripted tool.
+    let script = traj.map(|t| -> std::sync::Arc<dyn rt::Script> { std::sync::Arc::new(t) });
     let t0 = std::time::Instant::now();
     let (mut sim, controls) = Sim::new(
         &scene,
         SimOptions {
             voxel_model: args.voxel_model,
             clock,
-            trajectory: traj.clone(),
+            trajectory: script.clone(),
             ring_ticks: None,
         },
     )?;
@@ -288,7 +290,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             seconds,
             scheduling: !args.no_rt,
             progress: true,
-            feed: if clock == ClockKind::Real { traj } else { None },
+            feed: if clock == ClockKind::Real {
+                script
+            } else {
+                None
+            },
             outlet: ipc_on.then(|| {
                 grm::ipc::outlet(grm::ipc::IpcOptions {
                     prefix: args

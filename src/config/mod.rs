@@ -7,6 +7,7 @@
 
 mod check;
 mod error;
+mod handover;
 mod hash;
 pub mod locate;
 pub mod raw;

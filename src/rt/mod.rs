@@ -53,6 +53,7 @@ pub mod plan;
 pub mod record;
 mod report;
 mod run;
+mod setup;
 mod sim;
 pub mod stats;
 
@@ -60,6 +61,7 @@ pub use input::{COMMAND_CAPACITY, Command, Controls, Inputs, POSE_CAPACITY, Pose
 pub use params::{Costs, RtParams};
 pub use report::{InvariantsReport, Report, Scheduling};
 pub use run::{FIFO_PRIORITY, RunOptions, apply_scheduling, cpu_count, pin_to_cpus, replay, run};
+pub use setup::{Script, SimScene};
 pub use sim::{Progress, RING_TICKS, RunClock, Sim, SimOptions};
 
 /// What a tick hands to whatever publishes it ([`Outlet::publish`]).

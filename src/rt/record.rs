@@ -77,7 +77,7 @@ pub enum Event {
 pub struct Header {
     /// The scene argument (`None`: the embedded default).
     pub scene: Option<String>,
-    /// The scene's [`crate::config::Scene::content_hash`] as loaded,
+    /// The scene's content hash (`config::Scene::content_hash`) as loaded,
     /// before the command line's overrides (`None`: a version-1
     /// recording, made before the hash was written).
     pub scene_hash: Option<u64>,

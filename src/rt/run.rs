@@ -12,8 +12,8 @@ use anyhow::{Context, bail};
 use super::input::{Command, Controls, Pose};
 use super::record::{Event, Recording};
 use super::report::{Report, Scheduling};
+use super::setup::Script;
 use super::sim::{RunClock, Sim};
-use crate::config::trajectory::Trajectory;
 
 /// SCHED_FIFO priority asked for (of 1..=99: high, below the kernel's
 /// own threads at 99).
@@ -32,7 +32,7 @@ pub struct RunOptions {
     pub progress: bool,
     /// On the real clock: feed this trajectory's poses from a thread of
     /// its own, at the loop's rate.
-    pub feed: Option<Trajectory>,
+    pub feed: Option<Arc<dyn Script>>,
     /// Makes what the loop publishes to and takes inputs from besides
     /// its channels (the CLI's shared-memory ports: `grm::ipc::outlet`),
     /// on the loop's thread.
@@ -281,7 +281,7 @@ pub fn run(
 /// Sends the trajectory's pose (at the run's time times `time_scale`) at
 /// each period's start until `done`.
 fn feed(
-    traj: Trajectory,
+    traj: Arc<dyn Script>,
     c: Controls,
     (period, time_scale): (u64, f64),
     origin: &AtomicU64,

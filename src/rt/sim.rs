@@ -9,10 +9,9 @@ use crossbeam_channel::Sender;
 use super::input::{Command, Controls, Inputs, Pose, channels};
 use super::plan::Planner;
 use super::record::{Event, TickInput};
+use super::setup::{Script, SimScene};
 use super::stats::{Histogram, Ring, TickRecord};
 use super::{ClockKind, RtParams};
-use crate::config::Scene;
-use crate::config::trajectory::Trajectory;
 use crate::cut::{Budget, CutReport, Cutter, ToolMode};
 use crate::layout;
 use crate::model::{self, LANES, Model, PhaseClock, Phases, State, Tool, ToolShape, Workspace};
@@ -136,7 +135,7 @@ pub struct SimOptions {
     /// poses into the pose channel at each tick's start (so the run is
     /// deterministic); on the real clock a feeder thread does (see
     /// [`crate::rt::run`]).
-    pub trajectory: Option<Trajectory>,
+    pub trajectory: Option<Arc<dyn Script>>,
     /// Stats records the ring keeps (default [`RING_TICKS`]).
     pub ring_ticks: Option<usize>,
 }
@@ -197,7 +196,7 @@ pub struct Sim {
     substeps: u32,
     inputs: Inputs,
     controls: Controls,
-    script: Option<Trajectory>,
+    script: Option<Arc<dyn Script>>,
     pub(crate) ring: Ring,
     pub(crate) hist: Histogram,
     pub(crate) totals: Totals,
@@ -212,23 +211,27 @@ pub struct Sim {
 }
 
 impl Sim {
-    /// Builds the layout and the model of `scene`, the cutter and every
-    /// buffer the loop uses; returns the loop and the senders of its
-    /// input channels.
-    pub fn new(scene: &Scene, opts: SimOptions) -> anyhow::Result<(Sim, Controls)> {
-        let bo = scene.build_options();
+    /// Builds the layout and the model of `scene` (a `&config::Scene`
+    /// will do), the cutter and every buffer the loop uses; returns the
+    /// loop and the senders of its input channels.
+    pub fn new<'a>(
+        scene: impl Into<SimScene<'a>>,
+        opts: SimOptions,
+    ) -> anyhow::Result<(Sim, Controls)> {
+        let scene = scene.into();
+        let bo = &scene.layout;
         let l = if opts.voxel_model {
-            layout::build_voxel_model(&scene.grid, &bo)
+            layout::build_voxel_model(scene.grid, bo)
         } else {
-            layout::build(&scene.grid, &bo)
+            layout::build(scene.grid, bo)
         };
         let params = scene.realtime;
         let mut mp = scene.params;
         mp.timestep = params.timestep(params.min_substeps);
-        let model = Model::new(&l, &scene.materials, mp)?;
+        let model = Model::new(&l, scene.materials, mp)?;
         let state = State::new(&model);
         let ws = Workspace::new(&model);
-        let cutter = Cutter::new(&l, &model, &scene.materials, &scene.anchors, scene.cut);
+        let cutter = Cutter::new(&l, &model, scene.materials, scene.anchors, scene.cut);
         drop(l);
         let (controls, inputs) = channels();
         let traj = opts.trajectory;
@@ -236,7 +239,7 @@ impl Sim {
             Some(t) => t.tool_shape(scene.tool)?,
             None => scene.tool,
         };
-        let mode = Some(traj.as_ref().map_or(ToolMode::Push, |t| t.mode));
+        let mode = Some(traj.as_ref().map_or(ToolMode::Push, |t| t.mode()));
         let clock = RunClock::new(opts.clock);
         let script = if clock.is_virtual() { traj } else { None };
         let elements_start = cutter.element_count();
@@ -275,7 +278,7 @@ impl Sim {
             elements_start,
             vertices_start,
             voxel_model: opts.voxel_model,
-            scene_name: scene.name.clone(),
+            scene_name: scene.name.to_string(),
             outlet_counts: None,
             params,
             model,

@@ -338,12 +338,14 @@ fn run_point(
                 .map_or(5.0, |t| t.duration() / time_scale + 0.5),
         ),
     };
+    // The loop takes the trajectory as its scripted tool.
+    let script = traj.map(|t| -> std::sync::Arc<dyn rt::Script> { std::sync::Arc::new(t) });
     let (sim, controls) = Sim::new(
         &scene,
         SimOptions {
             voxel_model: p.model == Model::Voxel,
             clock,
-            trajectory: traj.clone(),
+            trajectory: script.clone(),
             ring_ticks: None,
         },
     )?;
@@ -355,7 +357,11 @@ fn run_point(
             seconds,
             scheduling,
             progress: false,
-            feed: if clock == ClockKind::Real { traj } else { None },
+            feed: if clock == ClockKind::Real {
+                script
+            } else {
+                None
+            },
             outlet: None,
         },
         None,

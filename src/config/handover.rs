@@ -1,0 +1,39 @@
+//! The checked scene and trajectory handed to the loop as its own types
+//! ([`crate::rt::SimScene`], [`crate::rt::Script`]): `rt` sits below
+//! `config` and names neither file.
+
+use super::Scene;
+use super::trajectory::Trajectory;
+use crate::cut::ToolMode;
+use crate::model::ToolShape;
+use crate::rt::{Script, SimScene};
+
+impl<'a> From<&'a Scene> for SimScene<'a> {
+    fn from(s: &'a Scene) -> Self {
+        SimScene {
+            name: &s.name,
+            grid: &s.grid,
+            layout: s.build_options(),
+            materials: &s.materials,
+            anchors: &s.anchors,
+            params: s.params,
+            tool: s.tool,
+            cut: s.cut,
+            realtime: s.realtime,
+        }
+    }
+}
+
+impl Script for Trajectory {
+    fn pose_at(&self, t: f64) -> ([f32; 3], [f32; 4]) {
+        Trajectory::pose_at(self, t)
+    }
+
+    fn mode(&self) -> ToolMode {
+        self.mode
+    }
+
+    fn tool_shape(&self, scene_tool: ToolShape) -> anyhow::Result<ToolShape> {
+        Ok(Trajectory::tool_shape(self, scene_tool)?)
+    }
+}
