@@ -1,22 +1,31 @@
 //! # grm — real-time soft tissue on the Gradational element Resolution Model
 //!
-//! The parts of the system, one folder each:
+//! The parts of the system, one folder each, bottom to top; each uses only
+//! the parts below it (`docs/architecture.md` draws the layers, says what
+//! each owns, and how the loop is handed what sits above it;
+//! `tests/architecture.rs` fails on a reference that looks up):
 //!
-//! - [`config`]: scene files (RON) — what they may say, how each value is
-//!   checked, and the valid [`config::Scene`] that comes out.
+//! - [`sum`]: compensated summation, for masses and momenta.
 //! - [`volume`]: the occupancy grid of cubic voxels, from shapes or a
 //!   NIfTI-1 label volume.
+//! - [`bounds`]: the allowed range of every value that files, the command
+//!   line and recordings share, written once.
 //! - [`layout`]: the gradational element layout (paper §2.3) and its
 //!   multi-layer look-up table (§3.1), the full voxel model for comparison,
-//!   and the invariants every layout must keep.
-//! - [`model`]: the elastic element model and its dynamics, the rigid
-//!   tool, and the step as the paper's five timed phases.
+//!   the invariants every layout must keep, and what a layout is built
+//!   with (anchors, reserved capacity).
+//! - [`model`]: the elastic element model, its materials and dynamics, the
+//!   rigid tool, and the step as the paper's five timed phases.
 //! - [`cut`]: cutting and tearing — face connections, vertex release,
 //!   and the amortized two-scan reconstruction under a work budget.
-//! - [`ipc`]: shared memory (iceoryx2) — the loop's streams out and its
-//!   inputs in, for other processes.
 //! - [`rt`]: the real-time loop — fixed rate, deadline budget and its
-//!   planner, per-tick stats, the virtual clock, record and replay.
+//!   planner, per-tick stats, the virtual clock, record and replay; its
+//!   contract is the module doc.
+//! - [`ipc`]: shared memory (iceoryx2) — the loop's streams out and its
+//!   inputs in, for other processes; it plugs into the loop as an
+//!   [`rt::Outlet`].
+//! - [`config`]: scene and trajectory files (RON) — what they may say, how
+//!   each value is checked, and the valid [`config::Scene`] that comes out.
 //!
 //! Data sits apart from the algorithms over it: a [`layout::Layout`] is
 //! plain data built once by [`layout::build`]; later stages (the elastic
@@ -27,7 +36,7 @@
 //! use grm::{config, layout};
 //!
 //! let scene = config::default_scene();
-//! let opts = layout::scene.build_options();
+//! let opts = scene.build_options();
 //! let l = layout::build(&scene.grid, &opts);
 //! assert!(layout::validate(&l, &scene.grid, &opts.densities).all());
 //! assert!(l.element_count() < scene.grid.occupied_count() / 4);

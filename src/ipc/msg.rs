@@ -4,6 +4,13 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+/// The stats service's record (`<prefix>/stats`) and the words of the
+/// topology service's records (`<prefix>/topology`), defined where they
+/// are made and named here too, so that a client (`tools/viz`) reads the
+/// wire from this module alone.
+pub use crate::cut::surface::{ELEMENT_WORDS, FACE_OUTER, FACE_RELEASED, FACE_WORDS};
+pub use crate::rt::stats::TickRecord;
+
 /// Reaction on the tool, every tick (service `<prefix>/feedback`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]

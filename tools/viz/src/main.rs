@@ -16,8 +16,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Parser;
+use grm::ipc::msg::TickRecord;
 use grm::ipc::{self, msg};
-use grm::rt::stats::TickRecord;
 use mesh::{ColorBy, Mesh, Topology};
 
 /// Watch a grm run over shared memory and log it to rerun.

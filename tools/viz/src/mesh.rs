@@ -4,8 +4,8 @@
 //! surface and the released faces, and element centres. No rerun here,
 //! so it is tested on its own.
 
-use grm::cut::surface::{ELEMENT_WORDS, FACE_RELEASED, FACE_WORDS};
 use grm::ipc::msg::TopologyHeader;
+use grm::ipc::msg::{ELEMENT_WORDS, FACE_RELEASED, FACE_WORDS};
 
 /// Colours of levels 0 to 7: level 0 (the surface's voxels) red, then
 /// orange, yellow, green, cyan, blue, purple, grey.
