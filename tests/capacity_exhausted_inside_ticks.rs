@@ -34,7 +34,7 @@ fn cut_cube_32(elements: f64, vertices: f64) -> (Counts, grm::rt::Report, Option
         &scene,
         SimOptions {
             clock: ClockKind::Virtual,
-            trajectory: Some(traj),
+            trajectory: Some(std::sync::Arc::new(traj)),
             ..SimOptions::default()
         },
     )
@@ -91,11 +91,11 @@ fn the_loop_runs_out_of_topology_room_and_keeps_ticking_without_allocating() {
 /// refused, with nothing allocated and nothing changed.
 #[test]
 fn new_vertices_past_the_reserved_room_are_refused_without_allocating() {
-    use grm::layout::{self, BuildOptions};
+    use grm::layout;
     use grm::model::{Full, Model, State};
     let mut scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
     scene.capacity.vertices = 1.05;
-    let l = layout::build(&scene.grid, &BuildOptions::from_scene(&scene));
+    let l = layout::build(&scene.grid, &scene.build_options());
     let mut m = Model::new(&l, &scene.materials, scene.params).unwrap();
     let mut s = State::new(&m);
     let room = m.vertex_capacity() - m.vertex_count();

@@ -7,7 +7,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use grm::config::{self, bounds, trajectory};
+use grm::bounds;
+use grm::config::{self, trajectory};
 use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions, record};
 
 use super::output::{self, OutFile};
@@ -228,13 +229,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ),
     };
     check_counts(&args, seconds, &scene)?;
+    // The loop takes the trajectory as its scripted tool.
+    let script = traj.map(|t| -> std::sync::Arc<dyn rt::Script> { std::sync::Arc::new(t) });
     let t0 = std::time::Instant::now();
     let (mut sim, controls) = Sim::new(
         &scene,
         SimOptions {
             voxel_model: args.voxel_model,
             clock,
-            trajectory: traj.clone(),
+            trajectory: script.clone(),
             ring_ticks: None,
         },
     )?;
@@ -287,15 +290,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             seconds,
             scheduling: !args.no_rt,
             progress: true,
-            feed: if clock == ClockKind::Real { traj } else { None },
-            ipc: ipc_on.then(|| grm::ipc::IpcOptions {
-                prefix: args
-                    .ipc_prefix
-                    .clone()
-                    .unwrap_or_else(|| scene.name.clone()),
-                file_prefix: args.ipc_file_prefix.clone(),
-                snapshot_every: args.snapshot_every,
-                topology_chunk: args.topology_chunk,
+            feed: if clock == ClockKind::Real {
+                script
+            } else {
+                None
+            },
+            outlet: ipc_on.then(|| {
+                grm::ipc::outlet(grm::ipc::IpcOptions {
+                    prefix: args
+                        .ipc_prefix
+                        .clone()
+                        .unwrap_or_else(|| scene.name.clone()),
+                    file_prefix: args.ipc_file_prefix.clone(),
+                    snapshot_every: args.snapshot_every,
+                    topology_chunk: args.topology_chunk,
+                })
             }),
         },
         Some(stop),

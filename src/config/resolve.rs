@@ -4,15 +4,16 @@
 
 use std::path::{Path, PathBuf};
 
-use super::bounds;
+use super::Scene;
 use super::check::{Ctx, P};
 use super::error::ConfigError;
 use super::raw::{
     AnchorFile, MaterialFile, MaterialPatch, ModeFile, ModelFile, SceneFile, ShapeOp, ToolFile,
     ToolShapeFile, Units, VolumeFile,
 };
-use super::{Anchor, Capacity, Material, Scene};
-use crate::model::{Mode, Params, ToolShape};
+use crate::bounds;
+use crate::layout::{Anchor, Capacity, deepest_level};
+use crate::model::{Material, Mode, Params, ToolShape};
 use crate::volume::{self, EMPTY, MAX_DIM, MAX_VOXELS, Shape, VoxelGrid};
 
 /// Largest number of materials: the scene's plus one per region.
@@ -301,13 +302,6 @@ fn cut_params(
     })
 }
 
-/// The deepest level whose blocks fit in a grid of `dims`:
-/// `floor(log2(max(dims)))`.
-pub fn deepest_level(dims: [u32; 3]) -> u8 {
-    let m = dims.iter().copied().max().unwrap_or(1).max(1);
-    (31 - m.leading_zeros()) as u8
-}
-
 type LabelSource = Option<PathBuf>;
 
 fn grid_shape(
@@ -566,7 +560,7 @@ fn anchor(ctx: &Ctx, p: &P, a: &AnchorFile, scale: f64) -> Result<Anchor, Config
 /// Allowed ranges of the model keys.
 pub const TIMESTEP: (f64, bool, f64) = (0.0, true, 0.1);
 pub const ALPHA: (f64, bool, f64) = (0.0, true, 1.0);
-pub use super::bounds::GRAVITY;
+pub use crate::bounds::GRAVITY;
 
 fn model_params(ctx: &Ctx, p: &P, m: &ModelFile) -> Result<Params, ConfigError> {
     let mode = match m.mode {

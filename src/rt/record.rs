@@ -40,7 +40,7 @@ use anyhow::{Context, bail};
 use crossbeam_channel::{Receiver, Sender, bounded};
 
 use super::input::{Command, Pose};
-use crate::config::bounds;
+use crate::bounds;
 use crate::cut::ToolMode;
 use crate::model::ToolShape;
 
@@ -77,7 +77,7 @@ pub enum Event {
 pub struct Header {
     /// The scene argument (`None`: the embedded default).
     pub scene: Option<String>,
-    /// The scene's [`crate::config::Scene::content_hash`] as loaded,
+    /// The scene's content hash (`config::Scene::content_hash`) as loaded,
     /// before the command line's overrides (`None`: a version-1
     /// recording, made before the hash was written).
     pub scene_hash: Option<u64>,

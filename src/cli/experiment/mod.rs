@@ -300,7 +300,7 @@ fn prepare(
         v => generated(v)?,
     };
     if let Some(l) = p.max_level {
-        scene.max_level = l.min(config::deepest_level(scene.grid.dims()));
+        scene.max_level = l.min(grm::layout::deepest_level(scene.grid.dims()));
     }
     super::run::override_timing(&mut scene, p.rate_hz, p.budget_us)?;
     if let Some(s) = x.time_scale {
@@ -338,12 +338,14 @@ fn run_point(
                 .map_or(5.0, |t| t.duration() / time_scale + 0.5),
         ),
     };
+    // The loop takes the trajectory as its scripted tool.
+    let script = traj.map(|t| -> std::sync::Arc<dyn rt::Script> { std::sync::Arc::new(t) });
     let (sim, controls) = Sim::new(
         &scene,
         SimOptions {
             voxel_model: p.model == Model::Voxel,
             clock,
-            trajectory: traj.clone(),
+            trajectory: script.clone(),
             ring_ticks: None,
         },
     )?;
@@ -355,8 +357,12 @@ fn run_point(
             seconds,
             scheduling,
             progress: false,
-            feed: if clock == ClockKind::Real { traj } else { None },
-            ipc: None,
+            feed: if clock == ClockKind::Real {
+                script
+            } else {
+                None
+            },
+            outlet: None,
         },
         None,
     )?;
