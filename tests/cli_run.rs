@@ -290,3 +290,61 @@ fn a_blade_with_the_scene_s_sphere_is_refused_at_its_mode() {
         );
     }
 }
+
+/// `--hdr-log` writes the run's tick times in HdrHistogram's interval log
+/// format: the crate's own reader finds one interval holding every tick,
+/// and its quantiles are the report's (the same histogram).
+#[test]
+fn the_hdr_log_reads_back_as_the_reports_histogram() {
+    use base64::Engine as _;
+    use hdrhistogram::serialization::Deserializer;
+    use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+    let dir = tempfile::tempdir().unwrap();
+    let (r, log) = (dir.path().join("r.json"), dir.path().join("t.hlog"));
+    ok(&grm(&[
+        "run",
+        "cube:16",
+        "--clock",
+        "virtual",
+        "--ticks",
+        "300",
+        "--report",
+        r.to_str().unwrap(),
+        "--hdr-log",
+        log.to_str().unwrap(),
+    ]));
+    let v = report(&r);
+    let bytes = std::fs::read(&log).unwrap();
+    let mut intervals = Vec::new();
+    let mut start_time = None;
+    for e in IntervalLogIterator::new(&bytes) {
+        match e.expect("a well-formed log") {
+            LogEntry::Interval(i) => intervals.push(i),
+            LogEntry::StartTime(t) => start_time = Some(t),
+            LogEntry::BaseTime(_) => {}
+        }
+    }
+    assert!(start_time.is_some(), "the log says when the run started");
+    assert_eq!(intervals.len(), 1, "one interval, the whole run");
+    let i = &intervals[0];
+    assert_eq!(i.tag().map(|t| t.as_str()), Some("ticks"));
+    assert_eq!(i.start_timestamp(), std::time::Duration::ZERO);
+    let secs = v["seconds"].as_f64().unwrap();
+    assert!((i.duration().as_secs_f64() - secs).abs() < 1e-3);
+    let raw = base64::engine::general_purpose::STANDARD
+        .decode(i.encoded_histogram())
+        .unwrap();
+    let h: hdrhistogram::Histogram<u64> = Deserializer::new().deserialize(&mut &raw[..]).unwrap();
+    assert_eq!(h.len(), 300);
+    assert_eq!(h.len(), v["ticks"].as_u64().unwrap());
+    let t = &v["tick_us"];
+    let max_ns = (t["max"].as_f64().unwrap() * 1e3).round() as u64;
+    for (q, key) in [(0.5, "p50"), (0.9, "p90"), (0.99, "p99")] {
+        let want = t[key].as_f64().unwrap();
+        let got = h.value_at_quantile(q).min(max_ns) as f64 / 1e3;
+        assert!(
+            (got - want).abs() < 1e-6,
+            "{key}: log {got} µs, report {want} µs"
+        );
+    }
+}

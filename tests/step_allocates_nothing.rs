@@ -266,3 +266,25 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
         "{n} allocations in 300 ticks publishing to shared memory"
     );
 }
+
+/// The tick-time histogram is the `hdrhistogram` crate's, with fixed
+/// bounds: recording any value, the largest and past the top included,
+/// must neither allocate nor resize (an auto-resizing one reallocates its
+/// counts on the first value past its range).
+#[test]
+fn the_tick_histogram_records_without_allocating() {
+    let mut h = grm::rt::stats::Histogram::new();
+    let n = allocations(|| {
+        for k in 0..64 {
+            h.record(1u64 << k);
+            h.record((1u64 << k) - 1);
+        }
+        h.record(u64::MAX);
+        for v in 0..100_000u64 {
+            h.record(v * 7919);
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations recording tick times");
+    assert_eq!(h.count(), 128 + 1 + 100_000);
+    assert_eq!(h.max(), u64::MAX);
+}

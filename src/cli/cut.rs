@@ -121,7 +121,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut tick = 0u64;
     let mut drain_ticks = 0;
     let (mut last_release, mut drained_at) = (None, None);
-    let progress = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    // On a terminal only, on stderr.
+    let progress = (!args.json && std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .then(|| progress_bar(ticks));
     loop {
         let with_tool = tick < ticks;
         if !with_tool && cutter.queue_len() == 0 {
@@ -161,17 +163,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         max_queue = max_queue.max(c.queued);
         with_recon += (c.ops > 0) as u64;
         tick += 1;
-        if progress && tick.is_multiple_of(100) {
-            eprint!(
-                "\rcut: tick {tick}/{ticks}{} — {} elements, queue {}   ",
-                if with_tool { "" } else { " (draining)" },
+        if let Some(b) = progress.as_ref().filter(|_| tick.is_multiple_of(100)) {
+            b.set_position(tick.min(ticks));
+            b.set_message(format!(
+                "{}{} elements, queue {}",
+                if with_tool { "" } else { "draining — " },
                 cutter.element_count(),
                 c.queued
-            );
+            ));
         }
     }
-    if progress {
-        eprintln!();
+    if let Some(b) = progress {
+        b.abandon();
     }
     if !args.json {
         eprintln!("cut: checking every invariant …");
@@ -289,4 +292,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         Ok(ExitCode::from(super::EXIT_INVARIANT))
     }
+}
+
+/// `grm cut`'s progress bar: the trajectory's ticks done of `ticks`, then
+/// the elements and the queue (and whether it is draining).
+fn progress_bar(ticks: u64) -> indicatif::ProgressBar {
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    let bar = ProgressBar::with_draw_target(Some(ticks), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template("cut: {bar:30} tick {pos}/{len} — {msg}")
+            .expect("a valid template"),
+    );
+    bar
 }

@@ -4,7 +4,6 @@
 //! starts a new run number), reports records it missed, and writes a
 //! summary at the end.
 
-use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;
@@ -67,8 +66,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .map_err(|e| anyhow::anyhow!("stats subscriber: {e:?}"))?;
     let f = std::fs::File::create(&args.csv)
         .with_context(|| format!("cannot create {}", args.csv.display()))?;
-    let mut w = BufWriter::new(f);
-    writeln!(w, "run,{}", TickRecord::CSV_HEADER)?;
+    // The csv writer buffers; it is flushed at the end.
+    let mut w = csv::Writer::from_writer(f);
+    w.write_record(std::iter::once("run").chain(TickRecord::CSV_HEADER.split(',')))?;
     let stop = super::output::stop_on_signals()?;
     eprintln!("log: {}/stats → {}", opts.prefix, args.csv.display());
     let t0 = Instant::now();
@@ -107,7 +107,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             run.last_tick = r.tick;
             run.deadline_misses += r.miss as u64;
             hist.record(r.total_ns);
-            writeln!(w, "{},{}", runs.len() - 1, r.csv_row())?;
+            let run_no = (runs.len() - 1).to_string();
+            w.write_record(std::iter::once(run_no).chain(r.csv_fields()))?;
         }
         if got {
             last_record = Some(Instant::now());

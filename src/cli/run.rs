@@ -40,6 +40,10 @@ pub struct Args {
     /// at the end.
     #[arg(long)]
     stats: Option<PathBuf>,
+    /// Write the run's tick times (ns) as an HdrHistogram interval log
+    /// here at the end (one interval, the whole run; docs/realtime.md).
+    #[arg(long)]
+    hdr_log: Option<PathBuf>,
     /// Record every input consumed, for `grm replay`.
     #[arg(long)]
     record: Option<PathBuf>,
@@ -178,6 +182,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .as_deref()
         .map(|p| OutFile::prepare(p, "the stats"))
         .transpose()?;
+    let hdr_out = args
+        .hdr_log
+        .as_deref()
+        .map(|p| OutFile::prepare(p, "the HDR log"))
+        .transpose()?;
     if let Some(p) = &args.record {
         output::check_creatable(p, "the recording")?;
     }
@@ -279,6 +288,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         None => None,
     };
+    let started = std::time::SystemTime::now();
     let (sim, report) = rt::run(
         sim,
         controls,
@@ -312,15 +322,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         write_report(out, &report)?;
     }
     if let Some(out) = stats_out {
-        let mut csv = String::from(grm::rt::stats::TickRecord::CSV_HEADER);
-        csv.push('\n');
-        for r in sim.stats().iter() {
-            csv.push_str(&r.csv_row());
-            csv.push('\n');
-        }
         let path = out.path().display().to_string();
-        out.write(csv.as_bytes())?;
+        out.write(&stats_csv(sim.stats())?)?;
         eprintln!("run: {} tick records written to {path}", sim.stats().len());
+    }
+    if let Some(out) = hdr_out {
+        let length = std::time::Duration::from_secs_f64(report.seconds.max(0.0));
+        let log = grm::rt::hdr_log::to_bytes(sim.tick_histogram(), &scene.name, started, length)?;
+        let path = out.path().display().to_string();
+        out.write(&log)?;
+        eprintln!("run: tick-time interval log written to {path}");
     }
     print_summary(&report);
     Ok(invariants_exit(&report))
@@ -395,6 +406,21 @@ pub fn print_summary(r: &rt::Report) {
             say!("invariants FAIL: {}", inv.failed.join(", "));
         }
     }
+}
+
+/// The stats ring as CSV: [`TickRecord::CSV_HEADER`], then one
+/// [`TickRecord::csv_fields`] per record, oldest first.
+///
+/// [`TickRecord::CSV_HEADER`]: grm::rt::stats::TickRecord::CSV_HEADER
+/// [`TickRecord::csv_fields`]: grm::rt::stats::TickRecord::csv_fields
+pub fn stats_csv(ring: &grm::rt::stats::Ring) -> anyhow::Result<Vec<u8>> {
+    use grm::rt::stats::TickRecord;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(TickRecord::CSV_HEADER.split(','))?;
+    for r in ring.iter() {
+        w.write_record(r.csv_fields())?;
+    }
+    Ok(w.into_inner().map_err(|e| e.into_error())?)
 }
 
 /// Writes the report (JSON) whole, through its temporary file.

@@ -46,6 +46,7 @@
 //! Start-up (building the model, reserving, pinning, `mlockall`) and the
 //! end (the report) are outside the contract.
 
+pub mod hdr_log;
 mod input;
 mod params;
 pub mod plan;

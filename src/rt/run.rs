@@ -217,6 +217,13 @@ pub fn run(
     let total = opts
         .ticks
         .or(opts.seconds.map(|s| (s * 1e9 / period as f64) as u64));
+    // The progress bar draws on stderr only (never stdout), and only on
+    // a terminal; messages go above it.
+    let bar = show.then(|| progress_bar(total));
+    let say = |line: &str| match &bar {
+        Some(b) => b.println(line),
+        None => eprintln!("{line}"),
+    };
     let mut stop_sent = false;
     // Bad input from outside is said once per kind, here (the loop only
     // counts it).
@@ -246,32 +253,28 @@ pub fn run(
         {
             if !said[k] && n.load(Relaxed) > 0 {
                 said[k] = true;
-                if show {
-                    eprintln!();
-                }
-                eprintln!("run: {what} (rejected and counted in the report; said once)");
+                say(&format!(
+                    "run: {what} (rejected and counted in the report; said once)"
+                ));
             }
         }
         if !stop_sent && interrupt.is_some_and(|f| f.load(Relaxed)) {
             stop_sent = controls.command(Command::Stop);
-            if show {
-                eprintln!();
-            }
-            eprintln!("run: stopping (interrupted); the report is still written");
+            say("run: stopping (interrupted); the report is still written");
         }
-        if show {
-            let t = progress.ticks.load(Relaxed);
-            let of = total.map_or(String::new(), |n| format!("/{n}"));
-            eprint!(
-                "\rrun: tick {t}{of} · misses {} · {} elements · queue {}   ",
+        if let Some(b) = &bar {
+            b.set_position(progress.ticks.load(Relaxed));
+            b.set_message(format!(
+                "misses {} · {} elements · queue {}",
                 progress.misses.load(Relaxed),
                 progress.elements.load(Relaxed),
                 progress.queue.load(Relaxed)
-            );
+            ));
         }
     }
-    if show {
-        eprintln!();
+    if let Some(b) = bar {
+        // The last line stays, as the hand-drawn one did.
+        b.abandon();
     }
     let joined = rt
         .join()
@@ -349,4 +352,23 @@ pub fn replay(mut sim: Sim, rec: &Recording) -> anyhow::Result<(Sim, Report)> {
     });
     report.invariants = Some(sim.invariants());
     Ok((sim, report))
+}
+
+/// `grm run`'s progress bar: ticks done of `total` (a spinner when the
+/// length is not known), with the misses, elements and queue after it.
+fn progress_bar(total: Option<u64>) -> indicatif::ProgressBar {
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    let (bar, template) = match total {
+        Some(n) => (
+            ProgressBar::new(n),
+            "run: {bar:30} tick {pos}/{len} · {msg} · ETA {eta}",
+        ),
+        None => (
+            ProgressBar::new_spinner(),
+            "run: {spinner} tick {pos} · {msg}",
+        ),
+    };
+    bar.set_draw_target(ProgressDrawTarget::stderr());
+    bar.set_style(ProgressStyle::with_template(template).expect("a valid template"));
+    bar
 }

@@ -1,5 +1,6 @@
 //! Per-tick statistics: a fixed-size record per tick, a ring of them
-//! reserved at start-up, and a log-linear (HDR) histogram of tick times.
+//! reserved at start-up, and an HDR histogram of tick times (the
+//! `hdrhistogram` crate, fixed bounds).
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -68,47 +69,46 @@ pub struct TickRecord {
 }
 
 impl TickRecord {
-    /// The CSV header of [`TickRecord::csv_row`].
+    /// The CSV header of [`TickRecord::csv_fields`], comma-separated.
     pub const CSV_HEADER: &'static str = "tick,start_ns,wake_ns,input_ns,elastic_ns,reconstruction_ns,\
 summation_ns,update_ns,collision_ns,publish_ns,total_ns,slack_ns,elements,vertices,separations,\
 splits,screened,swept,recon_ops,recon_budget,queue,pending_faces,substeps,force_x,force_y,force_z,skipped,miss,paused,tool";
 
-    /// The record as one CSV row (no newline), in [`Self::CSV_HEADER`]'s
-    /// order.
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.tick,
-            self.start_ns,
-            self.wake_ns,
-            self.input_ns,
-            self.elastic_ns,
-            self.reconstruction_ns,
-            self.summation_ns,
-            self.update_ns,
-            self.collision_ns,
-            self.publish_ns,
-            self.total_ns,
-            self.slack_ns,
-            self.elements,
-            self.vertices,
-            self.separations,
-            self.splits,
-            self.screened,
-            self.swept,
-            self.recon_ops,
-            self.recon_budget,
-            self.queue,
-            self.pending_faces,
-            self.substeps,
-            self.tool_force[0],
-            self.tool_force[1],
-            self.tool_force[2],
-            self.skipped,
-            self.miss,
-            self.paused,
-            self.tool
-        )
+    /// The record's CSV fields in [`Self::CSV_HEADER`]'s order (numbers
+    /// as Rust prints them; the `csv` crate writes the rows).
+    pub fn csv_fields(&self) -> [String; 30] {
+        [
+            self.tick.to_string(),
+            self.start_ns.to_string(),
+            self.wake_ns.to_string(),
+            self.input_ns.to_string(),
+            self.elastic_ns.to_string(),
+            self.reconstruction_ns.to_string(),
+            self.summation_ns.to_string(),
+            self.update_ns.to_string(),
+            self.collision_ns.to_string(),
+            self.publish_ns.to_string(),
+            self.total_ns.to_string(),
+            self.slack_ns.to_string(),
+            self.elements.to_string(),
+            self.vertices.to_string(),
+            self.separations.to_string(),
+            self.splits.to_string(),
+            self.screened.to_string(),
+            self.swept.to_string(),
+            self.recon_ops.to_string(),
+            self.recon_budget.to_string(),
+            self.queue.to_string(),
+            self.pending_faces.to_string(),
+            self.substeps.to_string(),
+            self.tool_force[0].to_string(),
+            self.tool_force[1].to_string(),
+            self.tool_force[2].to_string(),
+            self.skipped.to_string(),
+            self.miss.to_string(),
+            self.paused.to_string(),
+            self.tool.to_string(),
+        ]
     }
 }
 
@@ -169,21 +169,23 @@ impl Ring {
     }
 }
 
-/// Sub-buckets per power of two: values are kept to 1/128 (0.8 %).
-const SUB_BITS: u32 = 7;
-const SUB: usize = 1 << SUB_BITS;
-/// Largest value kept exactly enough: 2⁴⁴ ns (about 4.9 hours).
-const TOP_BITS: u32 = 44;
-const BUCKETS: usize = (TOP_BITS - SUB_BITS + 1) as usize * SUB;
+/// Significant digits kept: `hdrhistogram` then keeps 256 sub-buckets,
+/// so values are exact below 256 and kept to 1/128 (0.8 %) above.
+const SIGFIG: u8 = 2;
+/// Largest value kept apart: 2⁴⁴ ns (about 4.9 hours); larger ones are
+/// counted there.
+const TOP: u64 = 1 << 44;
 
-/// A log-linear histogram of `u64` values (HDR style): exact below 256,
-/// then 128 buckets per power of two, so any percentile is within 0.8 %
-/// (reported as its bucket's upper edge). Fixed size; recording
-/// allocates nothing.
+/// Tick times in an HDR histogram (the `hdrhistogram` crate) with fixed
+/// bounds (1 ns to [`TOP`], 2 significant digits): any percentile is
+/// within 0.8 % (reported as its bucket's upper edge, never above the
+/// exact maximum). The counts are reserved here; with fixed bounds and
+/// no auto-resize, recording allocates nothing
+/// (tests/step_allocates_nothing.rs). The maximum and the mean are kept
+/// exactly beside it.
 #[derive(Debug, Clone)]
 pub struct Histogram {
-    counts: Box<[u64]>,
-    count: u64,
+    hdr: hdrhistogram::Histogram<u64>,
     max: u64,
     sum: u128,
 }
@@ -196,46 +198,26 @@ impl Default for Histogram {
 
 impl Histogram {
     pub fn new() -> Self {
+        let hdr = hdrhistogram::Histogram::new_with_bounds(1, TOP, SIGFIG)
+            .expect("1..2^44 at 2 digits is a valid range");
+        debug_assert!(!hdr.is_auto_resize());
         Self {
-            counts: vec![0; BUCKETS].into_boxed_slice(),
-            count: 0,
+            hdr,
             max: 0,
             sum: 0,
         }
     }
 
-    /// Exact below 256; above, bucket `e·128 + (v >> e)` with
-    /// `e = ⌊log₂ v⌋ − 7`, so `v >> e` is in `128..256`.
-    fn index(v: u64) -> usize {
-        let v = v.min((1u64 << TOP_BITS) - 1);
-        if v < 2 * SUB as u64 {
-            return v as usize;
-        }
-        let e = 63 - v.leading_zeros() - SUB_BITS;
-        e as usize * SUB + (v >> e) as usize
-    }
-
-    /// The largest value that lands in bucket `i`.
-    fn upper(i: usize) -> u64 {
-        if i < 2 * SUB {
-            return i as u64;
-        }
-        let e = (i / SUB - 1) as u32;
-        let m = (i - e as usize * SUB) as u64;
-        (m << e) + (1u64 << e) - 1
-    }
-
-    /// Adds one value.
+    /// Adds one value (values above 2⁴⁴ count as 2⁴⁴). No allocation.
     pub fn record(&mut self, v: u64) {
-        self.counts[Self::index(v)] += 1;
-        self.count += 1;
+        self.hdr.saturating_record(v);
         self.max = self.max.max(v);
         self.sum += v as u128;
     }
 
     /// Values recorded.
     pub fn count(&self) -> u64 {
-        self.count
+        self.hdr.len()
     }
 
     /// The largest value recorded (exact).
@@ -245,28 +227,26 @@ impl Histogram {
 
     /// The mean (exact).
     pub fn mean(&self) -> f64 {
-        if self.count == 0 {
+        if self.count() == 0 {
             0.0
         } else {
-            self.sum as f64 / self.count as f64
+            self.sum as f64 / self.count() as f64
         }
     }
 
     /// The smallest bucket edge at or below which a fraction `q` of the
     /// values lie (never above the exact maximum); 0 when empty.
     pub fn quantile(&self, q: f64) -> u64 {
-        if self.count == 0 {
+        if self.count() == 0 {
             return 0;
         }
-        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
-        let mut seen = 0;
-        for (i, &c) in self.counts.iter().enumerate() {
-            seen += c;
-            if seen >= rank {
-                return Self::upper(i).min(self.max);
-            }
-        }
-        self.max
+        self.hdr.value_at_quantile(q.clamp(0.0, 1.0)).min(self.max)
+    }
+
+    /// The histogram itself, to serialise (an interval log, see
+    /// [`crate::rt::hdr_log`]).
+    pub fn hdr(&self) -> &hdrhistogram::Histogram<u64> {
+        &self.hdr
     }
 }
 
@@ -276,22 +256,30 @@ mod tests {
 
     #[test]
     fn buckets_hold_their_values_within_a_128th() {
+        // The precision the report promises, as the crate keeps it.
+        let h = Histogram::new();
         let check = |v: u64| {
-            let up = Histogram::upper(Histogram::index(v));
+            let up = h.hdr.highest_equivalent(v);
             assert!(up >= v, "{v} above its bucket's edge {up}");
             assert!(up - v <= v / 128, "{v}: edge {up} too far");
         };
-        let mut prev = 0;
         for v in 0..200_000u64 {
             check(v);
-            let i = Histogram::index(v);
-            assert!(i >= prev, "index not monotonic at {v}");
-            prev = i;
         }
         for k in 0..42 {
             check(3u64 << k);
         }
-        assert!(Histogram::index(u64::MAX) < BUCKETS);
+    }
+
+    #[test]
+    fn values_past_the_top_are_counted_not_lost() {
+        let mut h = Histogram::new();
+        h.record(u64::MAX / 2);
+        h.record(0);
+        assert_eq!(h.count(), 2);
+        assert_eq!(h.max(), u64::MAX / 2);
+        assert_eq!(h.quantile(0.0), 0);
+        assert!(h.quantile(1.0) >= TOP);
     }
 
     #[test]
@@ -316,7 +304,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<TickRecord>(), 160);
         assert_eq!(std::mem::align_of::<TickRecord>(), 8);
         assert_eq!(TickRecord::CSV_HEADER.split(',').count(), 30);
-        assert_eq!(TickRecord::default().csv_row().split(',').count(), 30);
+        assert_eq!(TickRecord::default().csv_fields().len(), 30);
     }
 
     #[test]

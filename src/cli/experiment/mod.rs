@@ -10,6 +10,7 @@ mod plot;
 pub mod spec;
 mod table;
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -109,33 +110,47 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut rows = Vec::new();
     let t0 = Instant::now();
     let mut run_secs = Vec::new();
+    // On a terminal, a progress bar on stderr with the point and the time
+    // left; elsewhere (a log), one line per point.
+    let bar = std::io::stderr()
+        .is_terminal()
+        .then(|| progress_bar(points.len()));
+    let say = |line: String| match &bar {
+        Some(b) => b.println(line),
+        None => eprintln!("{line}"),
+    };
     for (k, p) in points.iter().enumerate() {
         let label = describe(p);
         let eta = eta(&x, clock, &run_secs, points.len() - k);
-        eprintln!(
-            "experiment: {} [{}/{}] {label}{eta}",
-            bar(k, points.len()),
-            k + 1,
-            points.len()
-        );
+        match &bar {
+            Some(b) => b.set_message(format!("{label}{eta}")),
+            None => eprintln!("experiment: [{}/{}] {label}{eta}", k + 1, points.len()),
+        }
         let t = Instant::now();
         let row = run_point(&x, p, clock, !args.no_rt)
             .with_context(|| format!("point {} ({label})", p.index))?;
         run_secs.push(t.elapsed().as_secs_f64());
-        eprintln!(
-            "experiment:   {} ticks, {} deadline misses, tick p99 {} µs",
+        say(format!(
+            "experiment: [{}/{}] {label}: {} ticks, {} deadline misses, tick p99 {} µs",
+            k + 1,
+            points.len(),
             row.get("ticks"),
             row.get("deadline_misses"),
             row.get("tick_us.p99")
-        );
+        ));
         rows.push(row);
         // Written after every run, so a long sweep stopped half-way keeps
         // what it measured.
         table::write(&csv_path, &rows)?;
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
     }
     eprintln!(
-        "experiment: {} {} runs in {:.0} s",
-        bar(points.len(), points.len()),
+        "experiment: {} runs in {:.0} s",
         rows.len(),
         t0.elapsed().as_secs_f64()
     );
@@ -208,10 +223,17 @@ fn merge(m: MergeArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn bar(done: usize, of: usize) -> String {
-    let w = 20;
-    let f = (done * w).checked_div(of).unwrap_or(w);
-    format!("[{}{}]", "#".repeat(f), "-".repeat(w - f))
+/// The sweep's progress bar: points done of `n`, the current point and
+/// the time left (ours: before the first run it knows the runs' length)
+/// after it.
+fn progress_bar(n: usize) -> indicatif::ProgressBar {
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    let bar = ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template("experiment: {bar:20} [{pos}/{len}] {msg}")
+            .expect("a valid template"),
+    );
+    bar
 }
 
 /// The time left: the mean of the runs so far, or before the first, the
