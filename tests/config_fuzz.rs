@@ -136,7 +136,7 @@ fn damaged_configs_never_panic() {
                     return false;
                 };
                 for k in 0..20 {
-                    let (p, q) = t.pose_at(k as f64 * 0.2 - 0.5);
+                    let (p, q) = grm::model::pose_parts(&t.pose_at(k as f64 * 0.2 - 0.5));
                     assert!(p.iter().chain(&q).all(|x| x.is_finite()), "{p:?} {q:?}");
                 }
                 true

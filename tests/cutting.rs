@@ -293,7 +293,7 @@ fn run_shipped(
     let mut clock = WallClock::default();
     let ticks = (t.duration() / dt).ceil() as usize + 1;
     for i in 0..ticks {
-        let (p, q) = t.pose_at(i as f64 * dt);
+        let (p, q) = grm::model::pose_parts(&t.pose_at(i as f64 * dt));
         let tool = Tool {
             shape,
             position: p,

@@ -132,6 +132,6 @@ fn shipped_trajectories_load_against_their_scene() {
     assert_eq!(t.duration(), 2.0);
     // Pressing: 4 voxels into the top face at the hold.
     let r = t.tool.unwrap().radius();
-    let bottom = t.pose_at(1.0).0[2] - r;
+    let bottom = t.pose_at(1.0).translation.z - r;
     assert!((bottom - 0.060).abs() < 1e-6, "{bottom}");
 }

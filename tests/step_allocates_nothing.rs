@@ -99,7 +99,7 @@ fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
             for i in 0..600 {
                 let (tool, mode) = match &traj {
                     Some(t) => {
-                        let (p, q) = t.pose_at(i as f64 * dt);
+                        let (p, q) = grm::model::pose_parts(&t.pose_at(i as f64 * dt));
                         (
                             Tool {
                                 shape: t.tool.unwrap(),

@@ -146,12 +146,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 match scripted {
                     None => r.step(&tool, ToolMode::Push, s >= WARMUP),
                     Some((t, shape)) => {
-                        let (p, q) = t.pose_at(s as f64 * scene.params.timestep);
-                        let tool = Tool {
-                            shape,
-                            position: p,
-                            orientation: q,
-                        };
+                        let pose = t.pose_at(s as f64 * scene.params.timestep);
+                        let tool = Tool::posed(shape, &pose);
                         r.step(&tool, t.mode, s >= WARMUP)
                     }
                 }

@@ -135,12 +135,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             }
             drain_ticks += 1;
         }
-        let (p, q) = traj.pose_at(tick as f64 * dt);
-        let tool = Tool {
-            shape,
-            position: p,
-            orientation: q,
-        };
+        let tool = Tool::posed(shape, &traj.pose_at(tick as f64 * dt));
         let (r, c) = cutter.tick(
             &mut model,
             &mut state,

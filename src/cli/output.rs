@@ -16,7 +16,6 @@ use std::fs::{File, OpenOptions};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::Mutex;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::Context;
@@ -127,12 +126,14 @@ pub fn check_creatable(path: &Path, what: &'static str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The first error writing to stdout, if any.
-static STDOUT_ERROR: Mutex<Option<io::ErrorKind>> = Mutex::new(None);
+/// The first error writing to stdout, if any. Held across the check and
+/// the write, so one failure stops every later line (a parking_lot lock:
+/// no poisoning to unwrap; never taken on the loop's thread).
+static STDOUT_ERROR: parking_lot::Mutex<Option<io::ErrorKind>> = parking_lot::Mutex::new(None);
 
 /// Writes one line to stdout; after the first failure, nothing more.
 pub fn line(args: std::fmt::Arguments<'_>) {
-    let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|e| e.into_inner());
+    let mut failed = STDOUT_ERROR.lock();
     if failed.is_some() {
         return;
     }
@@ -144,7 +145,7 @@ pub fn line(args: std::fmt::Arguments<'_>) {
 
 /// Flushes stdout and returns the first error met writing to it.
 pub fn stdout_error() -> Option<io::ErrorKind> {
-    let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|e| e.into_inner());
+    let mut failed = STDOUT_ERROR.lock();
     if failed.is_none()
         && let Err(e) = io::stdout().lock().flush()
     {

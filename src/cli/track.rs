@@ -96,7 +96,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (mut send_errors, mut receive_errors, mut nudges) = (0u64, 0u64, 0u64);
     while t0.elapsed().as_secs_f64() < seconds {
         let t = t0.elapsed().as_secs_f64() * args.time_scale;
-        let (p, q) = traj.pose_at(t);
+        // The wire keeps plain arrays.
+        let (p, q) = grm::model::pose_parts(&traj.pose_at(t));
         seq += 1;
         let sent = pose.send_copy(msg::Pose {
             seq,

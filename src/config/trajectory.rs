@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use nalgebra::{Isometry3, Point3, Quaternion, UnitQuaternion};
 use serde::Deserialize;
 
 use super::bounds;
@@ -68,8 +69,8 @@ pub struct Trajectory {
     /// without one), for errors found against the scene.
     mode_at: Location,
     times: Vec<f64>,
-    positions: Vec<[f32; 3]>,
-    orientations: Vec<[f32; 4]>,
+    positions: Vec<Point3<f32>>,
+    orientations: Vec<UnitQuaternion<f32>>,
 }
 
 impl Trajectory {
@@ -92,7 +93,7 @@ impl Trajectory {
             mode: self.mode,
             mode_at: self.mode_at.clone(),
             times: self.times.clone(),
-            positions: self.positions.iter().map(|p| p.map(|x| x * k)).collect(),
+            positions: self.positions.iter().map(|p| p * k).collect(),
             orientations: self.orientations.clone(),
         }
     }
@@ -145,26 +146,37 @@ impl Trajectory {
     /// by normalised linear interpolation along the shorter arc; the first
     /// pose before the first keyframe, the last after the last. Allocates
     /// nothing.
-    pub fn pose_at(&self, t: f64) -> ([f32; 3], [f32; 4]) {
+    ///
+    /// The arithmetic is written out in `(w, x, y, z)` order rather than
+    /// taken from nalgebra's `nlerp` (which blends as `q0·(1−s) + q1·s`
+    /// and sums in `(x, y, z, w)` order): the poses, and so every
+    /// recorded run's state hash, stay bit for bit what they were.
+    pub fn pose_at(&self, t: f64) -> Isometry3<f32> {
+        let pose = |p: Point3<f32>, q: UnitQuaternion<f32>| Isometry3::from_parts(p.into(), q);
         let n = self.times.len();
         let i = self.times.partition_point(|&k| k <= t);
         if i == 0 {
-            return (self.positions[0], self.orientations[0]);
+            return pose(self.positions[0], self.orientations[0]);
         }
         if i == n {
-            return (self.positions[n - 1], self.orientations[n - 1]);
+            return pose(self.positions[n - 1], self.orientations[n - 1]);
         }
         let (t0, t1) = (self.times[i - 1], self.times[i]);
         let s = ((t - t0) / (t1 - t0)) as f32;
         let (p0, p1) = (self.positions[i - 1], self.positions[i]);
-        let (q0, mut q1) = (self.orientations[i - 1], self.orientations[i]);
-        if (0..4).map(|k| q0[k] * q1[k]).sum::<f32>() < 0.0 {
-            q1 = q1.map(|x| -x);
+        let (q0, mut q1) = (
+            self.orientations[i - 1].into_inner(),
+            self.orientations[i].into_inner(),
+        );
+        // The shorter arc.
+        if q0.w * q1.w + q0.i * q1.i + q0.j * q1.j + q0.k * q1.k < 0.0 {
+            q1 = -q1;
         }
-        let p = [0, 1, 2].map(|k| p0[k] + (p1[k] - p0[k]) * s);
-        let q = [0, 1, 2, 3].map(|k| q0[k] + (q1[k] - q0[k]) * s);
-        let len = q.iter().map(|x| x * x).sum::<f32>().sqrt();
-        (p, q.map(|x| x / len))
+        let p = p0 + (p1 - p0) * s;
+        let q = q0.coords + (q1.coords - q0.coords) * s;
+        let (w, x, y, z) = (q[3], q[0], q[1], q[2]);
+        let len = (w * w + x * x + y * y + z * z).sqrt();
+        pose(p, UnitQuaternion::new_unchecked(Quaternion::from(q / len)))
     }
 }
 
@@ -231,8 +243,10 @@ pub fn parse(src: &str, file: &Path, voxel_size: f64) -> Result<Trajectory, Conf
             ));
         }
         times.push(t);
-        positions.push(metres.map(|x| x as f32));
-        orientations.push(q.map(|x| (x / len) as f32));
+        positions.push(Point3::from(metres.map(|x| x as f32)));
+        // Normalised in f64, then rounded, as the file gave it.
+        let [w, x, y, z] = q.map(|x| (x / len) as f32);
+        orientations.push(UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z)));
     }
     let tool = match &f.tool {
         None => None,
@@ -283,6 +297,7 @@ pub fn parse(src: &str, file: &Path, voxel_size: f64) -> Result<Trajectory, Conf
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::pose_parts;
 
     const SRC: &str = "Trajectory(
     keyframes: [
@@ -297,19 +312,20 @@ mod tests {
         let tr = parse(SRC, Path::new("t.ron"), 0.001).unwrap();
         assert_eq!(tr.len(), 3);
         assert_eq!(tr.duration(), 3.0);
-        let (p, q) = tr.pose_at(-1.0);
+        let at = |t: f64| pose_parts(&tr.pose_at(t));
+        let (p, q) = at(-1.0);
         assert_eq!((p, q), ([0.032, 0.032, 0.070], [1.0, 0.0, 0.0, 0.0]));
-        let (p, _) = tr.pose_at(0.5);
+        let (p, _) = at(0.5);
         assert!((p[2] - 0.065).abs() < 1e-6, "{p:?}");
         // Half-way from identity to a half turn about z: a quarter turn.
-        let (_, q) = tr.pose_at(0.5);
+        let (_, q) = at(0.5);
         assert!(
             (q[0] - q[3]).abs() < 1e-6 && (q[0] - 0.5f32.sqrt()).abs() < 1e-6,
             "{q:?}"
         );
-        let (p, _) = tr.pose_at(2.0);
+        let (p, _) = at(2.0);
         assert!((p[0] - 0.036).abs() < 1e-6, "{p:?}");
-        assert_eq!(tr.pose_at(9.0).0, [0.040, 0.032, 0.060]);
+        assert_eq!(at(9.0).0, [0.040, 0.032, 0.060]);
     }
 
     #[test]
@@ -322,7 +338,7 @@ mod tests {
         let half = tr.scaled(0.5);
         assert_eq!(half.duration(), tr.duration());
         for t in [0.0, 0.5, 2.0, 9.0] {
-            let ((p, q), (hp, hq)) = (tr.pose_at(t), half.pose_at(t));
+            let ((p, q), (hp, hq)) = (pose_parts(&tr.pose_at(t)), pose_parts(&half.pose_at(t)));
             assert_eq!(q, hq);
             for k in 0..3 {
                 assert!((hp[k] - 0.5 * p[k]).abs() < 1e-7, "{t}: {p:?} {hp:?}");

@@ -41,7 +41,7 @@ pub use edit::{Full, LaneRef, RestElement};
 pub use kernels::{Kernel, force_kernel, kernel};
 pub use params::{Mode, Params};
 pub use step::{PhaseClock, Phases, StepReport, WallClock, step};
-pub use tool::{Feedback, Tool, ToolShape};
+pub use tool::{Feedback, Tool, ToolShape, pose_parts};
 
 /// The phases one at a time, for benches and tests; [`step`] runs them in
 /// order with their timing.

@@ -1,5 +1,12 @@
 //! The rigid tool (paper §3.4): a sphere or capsule that pushes vertices
 //! out of itself, and the reaction it feels.
+//!
+//! Poses are nalgebra's ([`Isometry3`]) where code reasons about them
+//! (trajectories, [`Tool::posed`], [`Tool::pose`]); the tool itself keeps
+//! plain arrays, the layout the SIMD kernels, the cutter and the wire
+//! read.
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 /// Shape of the tool, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,15 +71,32 @@ impl Tool {
         }
     }
 
+    /// The tool of `shape` at `pose` (its local z axis is a capsule's).
+    pub fn posed(shape: ToolShape, pose: &Isometry3<f32>) -> Self {
+        let (position, orientation) = pose_parts(pose);
+        Self {
+            shape,
+            position,
+            orientation,
+        }
+    }
+
+    /// Where the tool is, as a pose. Its quaternion is taken as given
+    /// (the loop admits unit ones only, within `rt::UNIT_TOLERANCE`).
+    pub fn pose(&self) -> Isometry3<f32> {
+        let [w, x, y, z] = self.orientation;
+        Isometry3::from_parts(
+            Translation3::from(self.position),
+            UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z)),
+        )
+    }
+
     /// End points of the core segment (equal for a sphere).
     pub fn segment(&self) -> ([f32; 3], [f32; 3]) {
-        let [w, x, y, z] = self.orientation;
-        // Local z axis rotated into the grid frame.
-        let axis = [
-            2.0 * (x * z + w * y),
-            2.0 * (y * z - w * x),
-            1.0 - 2.0 * (x * x + y * y),
-        ];
+        // Local z axis rotated into the grid frame. nalgebra's rotation
+        // of z rounds exactly as `[2(xz + wy), 2(yz − wx), 1 − 2(x² + y²)]`
+        // (tests/golden_state_hash.rs holds it to that).
+        let axis: [f32; 3] = (self.pose().rotation * Vector3::z()).into();
         let h = self.shape.half_length();
         let p = self.position;
         (
@@ -103,4 +127,66 @@ pub(crate) fn closest_on_segment(p: [f32; 3], a: [f32; 3], b: [f32; 3]) -> [f32;
     let t = (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1] + (p[2] - a[2]) * ab[2]) / len2)
         .clamp(0.0, 1.0);
     [a[0] + ab[0] * t, a[1] + ab[1] * t, a[2] + ab[2] * t]
+}
+
+/// The position and the `[w, x, y, z]` quaternion of a pose, as the tool,
+/// the loop's inputs and the wire hold them.
+pub fn pose_parts(pose: &Isometry3<f32>) -> ([f32; 3], [f32; 4]) {
+    let t = pose.translation;
+    let q = pose.rotation;
+    ([t.x, t.y, t.z], [q.w, q.i, q.j, q.k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The axis as it was written before nalgebra (the golden runs were
+    /// recorded with it): nalgebra's rotation must round the same.
+    fn axis_by_hand([w, x, y, z]: [f32; 4]) -> [f32; 3] {
+        [
+            2.0 * (x * z + w * y),
+            2.0 * (y * z - w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ]
+    }
+
+    #[test]
+    fn the_rotated_axis_is_bit_for_bit_the_hand_written_one() {
+        let shape = ToolShape::Capsule {
+            radius: 0.001,
+            half_length: 1.0,
+        };
+        // A cheap deterministic spread of quaternions, normalised in f32.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+        };
+        for _ in 0..100_000 {
+            let q = [next(), next(), next(), next()];
+            let len = q.iter().map(|x| x * x).sum::<f32>().sqrt();
+            let q = q.map(|x| x / len);
+            let tool = Tool {
+                shape,
+                position: [0.0; 3],
+                orientation: q,
+            };
+            let (_, b) = tool.segment();
+            let want = axis_by_hand(q);
+            assert_eq!(b.map(f32::to_bits), want.map(f32::to_bits), "{q:?}");
+        }
+    }
+
+    #[test]
+    fn a_pose_round_trips_through_the_tool() {
+        let t = Tool {
+            shape: ToolShape::Sphere { radius: 0.002 },
+            position: [0.01, -0.02, 0.03],
+            orientation: [0.5, 0.5, -0.5, 0.5],
+        };
+        assert_eq!(Tool::posed(t.shape, &t.pose()), t);
+    }
 }

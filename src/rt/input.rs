@@ -67,6 +67,16 @@ pub struct Pose {
 pub const UNIT_TOLERANCE: f32 = 1e-3;
 
 impl Pose {
+    /// A pose numbered `seq` at `pose`.
+    pub fn at(seq: u64, pose: &nalgebra::Isometry3<f32>) -> Self {
+        let (position, orientation) = crate::model::pose_parts(pose);
+        Self {
+            seq,
+            position,
+            orientation,
+        }
+    }
+
     /// Whether a pose is one the loop takes: every coordinate finite and
     /// the rotation of unit length (within [`UNIT_TOLERANCE`]). The live
     /// loop rejects others, and a recording that holds one is refused.

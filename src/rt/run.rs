@@ -305,7 +305,7 @@ fn feed(
     while !done.load(Relaxed) {
         let mut clock = RunClock::Real { origin };
         let now = crate::model::PhaseClock::now_ns(&mut clock);
-        let (p, q) = traj.pose_at(now as f64 * 1e-9 * time_scale);
+        let (p, q) = crate::model::pose_parts(&traj.pose_at(now as f64 * 1e-9 * time_scale));
         c.pose(Pose {
             seq,
             position: p,

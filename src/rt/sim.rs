@@ -437,12 +437,8 @@ impl Sim {
         let woke = self.clock.now_ns();
         outlet.poll(&self.controls);
         if let Some(traj) = &self.script {
-            let (p, q) = traj.pose_at(start as f64 * 1e-9 * self.params.time_scale);
-            self.controls.pose(Pose {
-                seq: self.tick,
-                position: p,
-                orientation: q,
-            });
+            let pose = traj.pose_at(start as f64 * 1e-9 * self.params.time_scale);
+            self.controls.pose(Pose::at(self.tick, &pose));
         }
         while let Some(c) = self.inputs.next_command() {
             self.send(Event::Command(self.tick, c));
