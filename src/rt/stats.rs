@@ -256,12 +256,22 @@ mod tests {
 
     #[test]
     fn buckets_hold_their_values_within_a_128th() {
-        // The precision the report promises, as the crate keeps it.
+        // The precision the report promises, as the crate keeps it; and
+        // the very edges of the hand-written histogram it replaced (exact
+        // below 256, then `e = ⌊log₂ v⌋ − 7`, edges `((v >> e) + 1) << e`
+        // minus one), so the report's quantiles did not move.
         let h = Histogram::new();
         let check = |v: u64| {
             let up = h.hdr.highest_equivalent(v);
             assert!(up >= v, "{v} above its bucket's edge {up}");
             assert!(up - v <= v / 128, "{v}: edge {up} too far");
+            let old = if v < 256 {
+                v
+            } else {
+                let e = 63 - v.leading_zeros() - 7;
+                (((v >> e) + 1) << e) - 1
+            };
+            assert_eq!(up, old, "{v}: edge moved");
         };
         for v in 0..200_000u64 {
             check(v);
