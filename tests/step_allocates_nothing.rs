@@ -67,7 +67,7 @@ fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
             for i in 0..600 {
                 let (tool, mode) = match &traj {
                     Some(t) => {
-                        let (p, q) = t.pose_at(i as f64 * dt);
+                        let (p, q) = grm::model::pose_parts(&t.pose_at(i as f64 * dt));
                         (
                             Tool {
                                 shape: t.tool.unwrap(),
@@ -230,4 +230,26 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
     assert!(c.topologies >= 1, "{c:?}");
     assert!(c.topology_work >= 32 * 32 * 32, "{c:?}");
     assert_eq!(n, Counts::NONE, "in 300 ticks publishing to shared memory");
+}
+
+/// The tick-time histogram is the `hdrhistogram` crate's, with fixed
+/// bounds: recording any value, the largest and past the top included,
+/// must neither allocate nor resize (an auto-resizing one reallocates its
+/// counts on the first value past its range).
+#[test]
+fn the_tick_histogram_records_without_allocating() {
+    let mut h = grm::rt::stats::Histogram::new();
+    let n = counts(|| {
+        for k in 0..64 {
+            h.record(1u64 << k);
+            h.record((1u64 << k) - 1);
+        }
+        h.record(u64::MAX);
+        for v in 0..100_000u64 {
+            h.record(v * 7919);
+        }
+    });
+    assert_eq!(n, Counts::NONE, "recording tick times");
+    assert_eq!(h.count(), 128 + 1 + 100_000);
+    assert_eq!(h.max(), u64::MAX);
 }

@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 grm=${1:-}
 if [ -z "$grm" ]; then
   cargo build --release --quiet --bin grm
-  grm=target/release/grm
+  grm=${CARGO_TARGET_DIR:-target}/release/grm
 fi
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT

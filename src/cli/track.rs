@@ -98,7 +98,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let stop = super::output::stop_on_signals()?;
     while t0.elapsed().as_secs_f64() < seconds && !stop.load(std::sync::atomic::Ordering::Relaxed) {
         let t = t0.elapsed().as_secs_f64() * args.time_scale;
-        let (p, q) = traj.pose_at(t);
+        // The wire keeps plain arrays.
+        let (p, q) = grm::model::pose_parts(&traj.pose_at(t));
         seq += 1;
         let sent = pose.send_copy(msg::Pose {
             seq,

@@ -25,7 +25,7 @@ impl<'a> From<&'a Scene> for SimScene<'a> {
 }
 
 impl Script for Trajectory {
-    fn pose_at(&self, t: f64) -> ([f32; 3], [f32; 4]) {
+    fn pose_at(&self, t: f64) -> nalgebra::Isometry3<f32> {
         Trajectory::pose_at(self, t)
     }
 

@@ -43,7 +43,7 @@ pub use kernels::{Kernel, force_kernel, kernel};
 pub use material::Material;
 pub use params::{Mode, Params};
 pub use step::{PhaseClock, Phases, StepReport, WallClock, step};
-pub use tool::{Feedback, Tool, ToolShape};
+pub use tool::{Feedback, Tool, ToolShape, pose_parts};
 
 use crate::fixed::FixedVec;
 

@@ -36,9 +36,9 @@ pub struct SimScene<'a> {
 /// A scripted tool: poses over time and what the tool is
 /// (`config::trajectory::Trajectory` is one).
 pub trait Script: Send + Sync + std::fmt::Debug {
-    /// The pose at `t` seconds from the start: position (m) and unit
-    /// quaternion `(w, x, y, z)`.
-    fn pose_at(&self, t: f64) -> ([f32; 3], [f32; 4]);
+    /// The pose at `t` seconds from the start, in the grid's frame
+    /// (metres).
+    fn pose_at(&self, t: f64) -> nalgebra::Isometry3<f32>;
     /// What the tool does.
     fn mode(&self) -> ToolMode;
     /// The shape the tool runs with, given the scene's; an error when the
