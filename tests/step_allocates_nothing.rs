@@ -198,8 +198,12 @@ fn ticks_publishing_to_shared_memory_allocate_nothing() {
         })
         .unwrap();
     };
-    send(0.040);
+    // A pose every tick: a tracker that is registered but silent for
+    // 250 ms gets its connection nudged, which makes the loop's ports
+    // connect again (and allocate) inside a tick — the warm-up ticks of a
+    // debug build on a loaded machine can take that long.
     for _ in 0..5 {
+        send(0.040);
         sim.tick_with(&mut ports).unwrap();
     }
     // A pass of cube-32 (its elements, then 32,768 voxels, 512 a tick)

@@ -28,7 +28,10 @@
 //!    rules: the shared-memory ports (`grm::ipc::Ports`, a layer above;
 //!    the CLI hands them in through [`RunOptions::outlet`]) receive on
 //!    the loop's thread and hand what they send to a publisher thread
-//!    (`tests/step_allocates_nothing.rs` counts those ticks too).
+//!    (`tests/step_allocates_nothing.rs` counts those ticks too). The one
+//!    exception: when a process attaches, or a tracker's connection is
+//!    nudged (`docs/ipc.md`), iceoryx2 allocates for the new connection on
+//!    the thread that receives, the loop's.
 //! 3. **Absolute deadlines.** Tick `k` is scheduled at a multiple of the
 //!    period from the start (`CLOCK_MONOTONIC`); the thread sleeps to
 //!    `start − spin` with `clock_nanosleep(TIMER_ABSTIME)` and spins the
