@@ -193,3 +193,26 @@ fn a_cutting_run_reports_its_invariants_by_name() {
     }
     assert!(text(&out.stdout).contains("invariants hold"));
 }
+
+/// `timeout -s TERM 2 grm run --report r.json` (the command):
+/// `timeout` signals its child and then the child's process group, so the
+/// run gets SIGTERM twice at once; taken as a second request, it ended the
+/// process before the report was written (seen after a merge). A repeat
+/// within a second is the same request.
+#[test]
+fn timeout_s_term_writes_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = dir.path().join("r.json");
+    let out = Command::new("timeout")
+        .args(["-s", "TERM", "2"])
+        .arg(env!("CARGO_BIN_EXE_grm"))
+        .args(["run", "cube:16", "--seconds", "60", "--no-rt", "--report"])
+        .arg(&r)
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(124), "timed out and stopped: {err}");
+    assert!(err.contains("stopping (interrupted)"), "{err}");
+    assert!(json(&r)["ticks"].as_u64().unwrap() > 0);
+    assert_eq!(names(dir.path()), ["r.json"]);
+}

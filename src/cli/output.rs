@@ -9,14 +9,13 @@
 //!   stdout, not the command; [`stdout_error`] says afterwards what went
 //!   wrong. Commands write their files before their summaries.
 //! - [`stop_on_signals`]: SIGINT and SIGTERM (what `timeout`, CI runners
-//!   and systemd send) set a flag the loop stops on; a second one ends the
-//!   process at once.
+//!   and systemd send) set a flag the loop stops on; a second one, a
+//!   second or more later, ends the process at once.
 
 use std::fs::{File, OpenOptions};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use anyhow::Context;
 
@@ -164,26 +163,54 @@ macro_rules! say {
     };
 }
 
-static STOP: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+/// Set by the first SIGINT or SIGTERM.
+static STOP: AtomicBool = AtomicBool::new(false);
+/// When the first one came (`CLOCK_MONOTONIC`, ns; 0: none yet).
+static FIRST_NS: AtomicU64 = AtomicU64::new(0);
+/// A signal this soon after the first is the same request delivered again
+/// (`timeout` signals its child and then the child's whole process
+/// group), not a second Ctrl-C.
+const REPEAT_NS: u64 = 1_000_000_000;
 
-/// A flag that SIGINT and SIGTERM set; a second signal of either kind,
-/// once it is set, ends the process (exit status 130 or 143). Installed
-/// once; later calls return the same flag.
+fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `clock_gettime` writes the timespec it is given; it is
+    // async-signal-safe.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// A flag that SIGINT and SIGTERM set. A second signal of either kind at
+/// least a second after the first ends the process at once (exit status
+/// 130 or 143); one sooner is taken as the first delivered again.
+/// Installed once; later calls return the same flag.
 pub fn stop_on_signals() -> anyhow::Result<&'static AtomicBool> {
     use signal_hook::consts::{SIGINT, SIGTERM};
-    if let Some(stop) = STOP.get() {
-        return Ok(stop);
+    static INSTALLED: std::sync::OnceLock<()> = std::sync::OnceLock::new();
+    if INSTALLED.get().is_some() {
+        return Ok(&STOP);
     }
-    let stop = Arc::new(AtomicBool::new(false));
     for sig in [SIGINT, SIGTERM] {
-        // The conditional shutdown is registered first, so it sees the
-        // flag as the previous signal left it.
-        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))
-            .context("cannot install the signal handlers")?;
-        signal_hook::flag::register(sig, Arc::clone(&stop))
+        let handler = move || {
+            let now = monotonic_ns().max(1);
+            match FIRST_NS.compare_exchange(0, now, Ordering::SeqCst, Ordering::SeqCst) {
+                Ok(_) => STOP.store(true, Ordering::SeqCst),
+                Err(first) if now.saturating_sub(first) >= REPEAT_NS => {
+                    signal_hook::low_level::exit(128 + sig)
+                }
+                Err(_) => {}
+            }
+        };
+        // SAFETY: the handler only reads the clock, uses atomics and, on a
+        // later signal, `_exit`s: all async-signal-safe.
+        unsafe { signal_hook::low_level::register(sig, handler) }
             .context("cannot install the signal handlers")?;
     }
-    Ok(STOP.get_or_init(|| stop))
+    let _ = INSTALLED.set(());
+    Ok(&STOP)
 }
 
 #[cfg(test)]
