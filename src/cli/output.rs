@@ -172,17 +172,6 @@ static FIRST_NS: AtomicU64 = AtomicU64::new(0);
 /// group), not a second Ctrl-C.
 const REPEAT_NS: u64 = 1_000_000_000;
 
-fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `clock_gettime` writes the timespec it is given; it is
-    // async-signal-safe.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
 /// A flag that SIGINT and SIGTERM set. A second signal of either kind at
 /// least a second after the first ends the process at once (exit status
 /// 130 or 143); one sooner is taken as the first delivered again.
@@ -195,7 +184,7 @@ pub fn stop_on_signals() -> anyhow::Result<&'static AtomicBool> {
     }
     for sig in [SIGINT, SIGTERM] {
         let handler = move || {
-            let now = monotonic_ns().max(1);
+            let now = grm::rt::monotonic_ns().max(1);
             match FIRST_NS.compare_exchange(0, now, Ordering::SeqCst, Ordering::SeqCst) {
                 Ok(_) => STOP.store(true, Ordering::SeqCst),
                 Err(first) if now.saturating_sub(first) >= REPEAT_NS => {

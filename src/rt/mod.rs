@@ -73,7 +73,7 @@ pub use params::{Costs, RtParams};
 pub use report::{InvariantsReport, Report, Scheduling};
 pub use run::{FIFO_PRIORITY, RunOptions, apply_scheduling, cpu_count, pin_to_cpus, replay, run};
 pub use setup::{Script, SimScene};
-pub use sim::{Progress, RING_TICKS, RunClock, Sim, SimOptions};
+pub use sim::{Progress, RING_TICKS, RunClock, Sim, SimOptions, monotonic_ns};
 
 /// What a tick hands to whatever publishes it ([`Outlet::publish`]).
 pub struct TickOut<'a> {

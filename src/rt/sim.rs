@@ -33,7 +33,9 @@ pub enum RunClock {
     },
 }
 
-fn monotonic_ns() -> u64 {
+/// `CLOCK_MONOTONIC` in ns: the loop's clock. One system call (vDSO),
+/// no allocation; async-signal-safe, so a signal handler may read it too.
+pub fn monotonic_ns() -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
