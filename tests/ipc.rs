@@ -3,34 +3,25 @@
 //! vertex, a control message stops the run. Each test has its own
 //! iceoryx2 file prefix, so parallel tests never meet.
 
+#[path = "common/looped.rs"]
+mod looped;
+
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use grm::config;
 use grm::ipc::{self, IpcOptions, msg};
-use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions};
+use grm::rt::{self, ClockKind, RunOptions};
 
 fn options(test: &str) -> IpcOptions {
-    IpcOptions {
-        prefix: format!("grm-test/{test}"),
-        file_prefix: Some(format!("grmt_{test}_")),
-        snapshot_every: 5,
-        topology_chunk: ipc::TOPOLOGY_CHUNK,
-    }
+    looped::ipc_options(test, 5, ipc::TOPOLOGY_CHUNK)
 }
 
 #[test]
 fn poses_in_feedback_stats_and_snapshots_out_control_stops() {
     let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
     let opts = options("roundtrip");
-    let (sim, controls) = Sim::new(
-        &scene,
-        SimOptions {
-            clock: ClockKind::Real,
-            ..SimOptions::default()
-        },
-    )
-    .unwrap();
+    let (sim, controls) = looped::sim_on(&scene, ClockKind::Real);
     let nv = sim.model.vertex_count();
     let run_opts = RunOptions {
         ticks: Some(20_000),
@@ -143,14 +134,7 @@ fn the_topology_follows_a_cut_and_a_late_subscriber_gets_the_latest() {
         half_length: 30e-3,
     };
     let opts = options("topology");
-    let (mut sim, _controls) = Sim::new(
-        &scene,
-        SimOptions {
-            clock: ClockKind::Virtual,
-            ..SimOptions::default()
-        },
-    )
-    .unwrap();
+    let (mut sim, _controls) = looped::sim_on(&scene, ClockKind::Virtual);
     let mut ports = ipc::Ports::new(&opts, &sim.model, &sim.cutter).unwrap();
     let node = ipc::node(&opts, "topology-client").unwrap();
     let s_pose = ipc::services::pose(&node, &opts.prefix).unwrap();

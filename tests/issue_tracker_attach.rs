@@ -6,6 +6,9 @@
 //! and get the loop's feedback. No timing is asserted: the waits have
 //! generous deadlines, and what is checked is what arrived.
 
+#[path = "common/looped.rs"]
+mod looped;
+
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -15,7 +18,7 @@ mod procs;
 
 use grm::config;
 use grm::ipc::{self, IpcOptions, msg};
-use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions};
+use grm::rt::{self, ClockKind, RunOptions};
 
 /// A small block (cheap ticks), anchored at its base; the trackers hold
 /// the tool far above it.
@@ -99,20 +102,8 @@ fn attach(
 #[test]
 fn issue_13_every_one_of_120_attaches_moves_the_tool_and_gets_feedback() {
     let scene = config::parse(SCENE, Path::new("attach.ron"), None).unwrap();
-    let opts = IpcOptions {
-        prefix: "grm-test/attach".into(),
-        file_prefix: Some("grmt_attach_".into()),
-        snapshot_every: 1,
-        topology_chunk: 0,
-    };
-    let (sim, controls) = Sim::new(
-        &scene,
-        SimOptions {
-            clock: ClockKind::Real,
-            ..SimOptions::default()
-        },
-    )
-    .unwrap();
+    let opts = looped::ipc_options("attach", 1, 0);
+    let (sim, controls) = looped::sim_on(&scene, ClockKind::Real);
     let progress = sim.progress.clone();
     let run_opts = RunOptions {
         seconds: Some(600.0),

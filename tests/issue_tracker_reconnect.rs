@@ -9,12 +9,15 @@
 //! memory. Afterwards the loop must still take the tracker's poses, and
 //! the tracker get the loop's feedback.
 
+#[path = "common/looped.rs"]
+mod looped;
+
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use grm::config;
-use grm::ipc::{self, IpcOptions, msg};
-use grm::rt::{ClockKind, Sim, SimOptions};
+use grm::ipc::{self, msg};
+use grm::rt::ClockKind;
 
 const SCENE: &str = "Scene(
     volume: (voxel_size: 0.001, dims: (8, 8, 8), shapes: [Add(Box(min: (0, 0, 0), max: (8, 8, 8)))]),
@@ -70,20 +73,8 @@ impl Drop for Starved {
 #[test]
 fn issue_13_a_tracker_whose_first_connection_failed_is_connected_later() {
     let scene = config::parse(SCENE, Path::new("reconnect.ron"), None).unwrap();
-    let opts = IpcOptions {
-        prefix: "grm-test/reconnect".into(),
-        file_prefix: Some("grmt_reconnect_".into()),
-        snapshot_every: 0,
-        topology_chunk: 0,
-    };
-    let (mut sim, _controls) = Sim::new(
-        &scene,
-        SimOptions {
-            clock: ClockKind::Virtual,
-            ..SimOptions::default()
-        },
-    )
-    .unwrap();
+    let opts = looped::ipc_options("reconnect", 0, 0);
+    let (mut sim, _controls) = looped::sim_on(&scene, ClockKind::Virtual);
     let mut ports = ipc::Ports::new(&opts, &sim.model, &sim.cutter).unwrap();
     // A few ticks with no tracker: the loop's ports are settled.
     for _ in 0..10 {

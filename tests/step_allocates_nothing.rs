@@ -4,6 +4,9 @@
 //! reallocation made while steps and ticks run, with the tool in contact,
 //! cutting, tearing and reconstructing.
 
+#[path = "common/looped.rs"]
+mod looped;
+
 use std::path::Path;
 
 use grm::config;
@@ -165,23 +168,11 @@ fn loop_ticks_allocate_nothing_on_either_clock() {
 
 #[test]
 fn ticks_publishing_to_shared_memory_allocate_nothing() {
-    use grm::ipc::{self, IpcOptions, msg};
-    use grm::rt::{ClockKind, Sim, SimOptions};
+    use grm::ipc::{self, msg};
+    use grm::rt::ClockKind;
     let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
-    let opts = IpcOptions {
-        prefix: "grm-test/alloc".into(),
-        file_prefix: Some("grmt_alloc_".to_string()),
-        snapshot_every: 2,
-        topology_chunk: 512,
-    };
-    let (mut sim, _controls) = Sim::new(
-        &scene,
-        SimOptions {
-            clock: ClockKind::Virtual,
-            ..SimOptions::default()
-        },
-    )
-    .unwrap();
+    let opts = looped::ipc_options("alloc", 2, 512);
+    let (mut sim, _controls) = looped::sim_on(&scene, ClockKind::Virtual);
     let mut ports = ipc::Ports::new(&opts, &sim.model, &sim.cutter).unwrap();
     // A tracker and a viewer attached before the ticks start.
     let node = ipc::node(&opts, "alloc-client").unwrap();
