@@ -210,11 +210,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         reconstruction_us_mean: recon_ns as f64 / tick.max(1) as f64 * 1e-3,
         reconstruction_us_max: recon_max as f64 * 1e-3,
         step_us_mean: step_ns as f64 / tick.max(1) as f64 * 1e-3,
-        invariants_hold: if cutter.queue_len() == 0 {
-            check.all()
-        } else {
-            check.always()
-        },
+        invariants_hold: check.holds(cutter.queue_len() == 0),
         failed_invariants: check.failed(cutter.queue_len() == 0),
         invariants: check,
         mass_error: check.mass_error,

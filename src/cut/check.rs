@@ -70,6 +70,11 @@ impl Check {
             .chain(drained_only.into_iter().filter(move |_| drained))
     }
 
+    /// Every invariant that applies holds (see [`Check::named`]).
+    pub fn holds(&self, drained: bool) -> bool {
+        self.named(drained).all(|(_, ok)| ok)
+    }
+
     /// The names of the invariants that fail (see [`Check::named`]).
     pub fn failed(&self, drained: bool) -> Vec<&'static str> {
         self.named(drained)
@@ -227,5 +232,40 @@ impl Cutter {
             exposed_level0,
             gradation,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sound() -> Check {
+        Check {
+            coverage: true,
+            no_overlap: true,
+            mass: true,
+            mass_error: 0.0,
+            finite: true,
+            lanes: true,
+            sharing: true,
+            exposed_level0: true,
+            gradation: true,
+        }
+    }
+
+    #[test]
+    fn failures_are_named_and_the_drained_ones_count_once_drained() {
+        let c = Check {
+            sharing: false,
+            ..sound()
+        };
+        assert!(!c.holds(false) && c.failed(false) == ["sharing"]);
+        let c = Check {
+            gradation: false,
+            ..sound()
+        };
+        assert!(c.holds(false) && c.failed(false).is_empty());
+        assert!(!c.holds(true) && c.failed(true) == ["gradation"]);
+        assert_eq!((c.holds(false), c.holds(true)), (c.always(), c.all()));
     }
 }

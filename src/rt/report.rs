@@ -149,7 +149,7 @@ impl Sim {
         let check = self.cutter.check(&self.model, &self.state);
         let drained = self.cutter.queue_len() == 0;
         InvariantsReport {
-            hold: if drained { check.all() } else { check.always() },
+            hold: check.holds(drained),
             failed: check.failed(drained),
             check,
         }
