@@ -12,7 +12,9 @@
 use std::path::Path;
 
 use grm::config;
-use grm::rt::{ClockKind, Controls, Outlet, Pose, Sim, SimOptions, TickOut};
+use grm::rt::{
+    ClockKind, Controls, CouplingTotals, Outlet, Pose, Scheduling, Sim, SimOptions, TickOut,
+};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 /// A 16 mm cube of vessel wall on its held bottom face, a 3 mm ball, the
@@ -151,8 +153,24 @@ fn the_device_force_never_passes_max_force() {
 /// wall (50 kN/m below z = 0) standing in for tissue: the model's contact
 /// gives millinewtons for millimetres (above), too soft for any coupling
 /// to go unstable against, so the wall is what a stiff contact would be.
-/// Returns the device's largest energy over `seconds` (J).
-fn against_a_wall(k: f64, passivity: bool, seconds: f64) -> f64 {
+/// The device moves continuously (`substeps` steps of its own a tick)
+/// under each force it gets, held for a tick, `delay` ticks after the
+/// tick that computed it: its round trip is `delay + 1` periods. The
+/// observer is told that delay (`latency_ticks`). Returns the device's
+/// largest energy over `seconds`, as a share of what a passive world
+/// allows.
+fn against_a_wall(k: f64, passivity: bool, seconds: f64, substeps: u32, delay: usize) -> f64 {
+    against_a_wall_with_totals(k, passivity, seconds, substeps, delay).0
+}
+
+/// [`against_a_wall`], with what the passivity controller did.
+fn against_a_wall_with_totals(
+    k: f64,
+    passivity: bool,
+    seconds: f64,
+    substeps: u32,
+    delay: usize,
+) -> (f64, CouplingTotals) {
     use grm::model::Feedback;
     use grm::rt::{Coupling, CouplingParams};
     let mut c = Coupling::new(CouplingParams {
@@ -160,13 +178,16 @@ fn against_a_wall(k: f64, passivity: bool, seconds: f64) -> f64 {
         damping: 0.0,
         max_force: 1e3,
         max_stiffness: 1e9,
+        max_damping: CouplingParams::default().max_damping,
         passivity,
+        latency_ticks: delay as u32,
         ramp_s: 0.0,
     });
     let (push, spring, mass, rest) = (1.0, 50.0, 0.1, 0.005);
     let bound = 2.0 * push * push / spring;
     let dt = 1.0 / RATE;
     let (mut z, mut v, mut max_e) = (rest, 0.0f64, 0.0f64);
+    let mut queue = std::collections::VecDeque::new();
     for _ in 0..(seconds * RATE) as u64 {
         let p = c.advance([0.0, 0.0, z], dt, 1.0);
         let pen = (-p[2]).max(0.0);
@@ -175,40 +196,74 @@ fn against_a_wall(k: f64, passivity: bool, seconds: f64) -> f64 {
             contacts: (pen > 0.0) as u32,
             ..Feedback::default()
         };
-        let f = c.feel(&tissue, dt);
-        v += (-push + f[2] - spring * (z - rest)) / mass * dt;
-        z += v * dt;
+        let f_now = c.feel(&tissue, dt);
+        queue.push_back(f_now);
+        let f = if queue.len() > delay {
+            queue.pop_front().unwrap()
+        } else {
+            [0.0; 3]
+        };
+        let h = dt / substeps as f64;
+        for _ in 0..substeps {
+            v += (-push + f[2] - spring * (z - rest)) / mass * h;
+            z += v * h;
+        }
         let e = 0.5 * mass * v * v + 0.5 * spring * (z - rest).powi(2);
         max_e = max_e.max(e);
         if e > 1e3 * bound {
             break;
         }
     }
-    max_e / bound
+    (max_e / bound, c.totals)
 }
 
 #[test]
 fn a_stiff_wall_through_the_coupling_stays_bounded_from_soft_to_too_stiff_for_the_rate() {
     // A bare virtual wall of 20 kN/m or more sampled at 1 kHz on 0.1 kg
     // is past what the rate holds; through the massless proxy, solved
-    // implicitly against the wall, the device stays within the bound with
-    // the passivity observer on and off.
-    for k in [400.0, 2e3, 2e4, 1e5] {
-        for passivity in [false, true] {
-            let e = against_a_wall(k, passivity, 10.0);
-            assert!(
-                e <= 1.0,
-                "k {k} N/m, passivity {passivity}: {e} of the bound"
-            );
+    // implicitly against the wall, a device that holds each force for
+    // the tick after it stays within the bound with the passivity
+    // observer on and off — stepped once a tick or continuously.
+    for substeps in [1, 10] {
+        for k in [400.0, 2e3, 2e4, 1e5] {
+            for passivity in [false, true] {
+                let e = against_a_wall(k, passivity, 10.0, substeps, 0);
+                assert!(
+                    e <= 1.0,
+                    "k {k} N/m, {substeps} substeps, passivity {passivity}: {e} of the bound"
+                );
+            }
         }
+    }
+}
+
+#[test]
+fn a_device_three_periods_away_is_unstable_without_the_observer_and_held_with_it() {
+    // Held two ticks longer (a round trip of three periods), the sampled
+    // coupling puts energy into the device faster than anything takes it
+    // out: without the observer it grows past a hundred times what a
+    // passive world allows within 10 s; with it, the controller damps
+    // what the observer sees the device gain and it stays within.
+    for k in [400.0, 2e3] {
+        let bare = against_a_wall(k, false, 10.0, 10, 2);
+        let (held, totals) = against_a_wall_with_totals(k, true, 10.0, 10, 2);
+        eprintln!(
+            "k {k} N/m: {bare} of the bound without the observer, {held} with it \
+             ({} ticks damped, {} J taken out)",
+            totals.damped_ticks, totals.removed_j
+        );
+        assert!(bare > 100.0, "k {k} N/m without the observer: {bare}");
+        assert!(held <= 1.0, "k {k} N/m with the observer: {held}");
+        assert!(totals.damped_ticks > 0 && totals.removed_j > 0.0);
     }
 }
 
 /// A held device: approaches 3 mm into the tissue over 1 s, holds 1 s,
 /// stops sending for 400 ms (parked after 250), then sends the same pose
-/// again. Returns the steady force before the park and the largest in
-/// the 300 ticks after it comes back (N).
-fn back_after_a_park(coupling: &str) -> (f64, f64) {
+/// again for 600 ms. Returns the steady force before the park, the
+/// largest in the 600 ticks after it comes back, and the mean of the last
+/// 100 of them (N), and the report's coupling totals.
+fn back_after_a_park(coupling: &str) -> (f64, f64, f64, Option<CouplingTotals>) {
     struct Held {
         t: u64,
         force: f64,
@@ -237,8 +292,8 @@ fn back_after_a_park(coupling: &str) -> (f64, f64) {
     };
     let (mut sim, _controls) = Sim::new(&scene, opts).unwrap();
     let mut held = Held { t: 0, force: 0.0 };
-    let (mut steady, mut after) = (0.0, 0.0f64);
-    for t in 0..2700 {
+    let (mut steady, mut after, mut settled) = (0.0, 0.0f64, 0.0);
+    for t in 0..3000 {
         held.t = t;
         sim.tick_with(&mut held).unwrap();
         if (1900..2000).contains(&t) {
@@ -247,20 +302,55 @@ fn back_after_a_park(coupling: &str) -> (f64, f64) {
         if t >= 2400 {
             after = after.max(held.force);
         }
+        if t >= 2900 {
+            settled += held.force / 100.0;
+        }
     }
-    (steady, after)
+    let totals = sim.report(Scheduling::default()).coupling;
+    (steady, after, settled, totals)
 }
 
 #[test]
-#[ignore = "open: the ramp does not yet lower the re-entry peak here (2.6x against 2.7x bare); docs/notes.md"]
 fn a_tool_back_inside_the_tissue_after_a_park_ramps_in_instead_of_kicking() {
-    let (steady, kick) = back_after_a_park("");
-    let (c_steady, c_after) = back_after_a_park(", coupling: (ramp_s: 1.0)");
-    eprintln!("bare: {steady} N then {kick} N; coupled: {c_steady} N then {c_after} N");
-    assert!(kick > 3.0 * steady, "{kick} N against {steady} N");
+    let (steady, kick, _, none) = back_after_a_park("");
+    assert_eq!(none, None, "no coupling, no totals in the report");
+    // The default coupling: a 0.2 s ramp.
+    let (c_steady, c_after, c_settled, totals) = back_after_a_park(", coupling: ()");
+    // The report says the tool came back once, by a ramp.
+    assert_eq!(totals.map(|t| t.ramps), Some(1));
+    eprintln!(
+        "bare: {steady} N then a {kick} N peak; coupled: {c_steady} N, \
+         then a {c_after} N peak, settling at {c_settled} N"
+    );
+    // Bare, the tool reappears 3 mm inside relaxed tissue and the first
+    // tick pushes it all out at once (2.7x the steady force here).
+    assert!(kick > 2.0 * steady, "{kick} N against {steady} N");
+    // Coupled, the proxy comes back from where it last touched nothing
+    // and the force rises to the steady one without passing it by more
+    // than the steady force's own ripple...
     assert!(c_steady > 0.0);
     assert!(
-        c_after <= 1.5 * c_steady,
+        c_after <= 1.2 * c_steady,
         "{c_after} N against {c_steady} N"
     );
+    // ...and it does come back in: the tool presses as before.
+    assert!(
+        (c_settled - c_steady).abs() <= 0.1 * c_steady,
+        "{c_settled} N against {c_steady} N"
+    );
+}
+
+#[test]
+fn a_round_trip_longer_than_the_observer_remembers_is_an_error_naming_the_key() {
+    let src = "Scene(
+        volume: (voxel_size: 0.001, dims: (4, 4, 4), shapes: [Add(Box(min: (0, 0, 0), max: (4, 4, 4)))]),
+        tool: (shape: Sphere(radius: 1), coupling: (latency_ticks: 8)),
+    )";
+    let e = config::parse(src, Path::new("late.ron"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("tool.coupling.latency_ticks"), "{e}");
+    assert!(e.contains("at most 7"), "{e}");
+    let ok = src.replace("latency_ticks: 8", "latency_ticks: 7");
+    config::parse(&ok, Path::new("late.ron"), None).unwrap();
 }

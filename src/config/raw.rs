@@ -454,8 +454,12 @@ pub struct CouplingFile {
     pub max_force: Option<f64>,
     /// N/m (default: `2000`).
     pub max_stiffness: Option<f64>,
+    /// N·s/m (default: `2`).
+    pub max_damping: Option<f64>,
     /// The passivity observer and controller (default: `true`).
     pub passivity: Option<bool>,
+    /// The device's round trip beyond one period, ticks (default: `0`).
+    pub latency_ticks: Option<u32>,
     /// s (default: `0.2`).
     pub ramp_s: Option<f64>,
 }

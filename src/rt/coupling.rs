@@ -23,8 +23,19 @@ pub struct CouplingParams {
     /// Stiffest spring the device can render, N/m: the coupling's
     /// stiffness is held to it (default: `2000`).
     pub max_stiffness: f64,
+    /// Largest damping the passivity controller may add, N·s/m: the
+    /// device's own limit (default: `2`).
+    pub max_damping: f64,
     /// The passivity observer and controller on (default: `true`).
     pub passivity: bool,
+    /// Ticks between a force leaving the loop and the device holding it,
+    /// beyond the one it is held for: the device's round trip in
+    /// periods, less one (default: `0`, a device that holds each force
+    /// from the tick it answers to the next, as an in-process outlet or
+    /// a device reading feedback as soon as it is published). The
+    /// observer pairs the device's motion with the force it moved
+    /// under; up to [`LATENCY_CAPACITY`]` - 1`.
+    pub latency_ticks: u32,
     /// How long a tool coming back after a park takes to ramp in from
     /// where it last touched nothing to the device's pose, s (default:
     /// `0.2`; 0: no ramp).
@@ -38,11 +49,17 @@ impl Default for CouplingParams {
             damping: 1.0,
             max_force: 8.0,
             max_stiffness: 2000.0,
+            max_damping: 2.0,
             passivity: true,
+            latency_ticks: 0,
             ramp_s: 0.2,
         }
     }
 }
+
+/// Forces the passivity observer remembers: the longest latency it can
+/// pair a motion with is one less.
+pub const LATENCY_CAPACITY: usize = 8;
 
 /// What the passivity controller did over a run (the report's `coupling`
 /// key).
@@ -85,9 +102,20 @@ pub struct Coupling {
     /// A ramp in progress: where from, and ticks into it.
     ramp_from: Option<[f64; 3]>,
     ramp_ticks: u64,
+    /// Back from a park: the device's last pose is from before it, so
+    /// its velocity starts at zero.
+    fresh: bool,
     /// Energy into the virtual side through the device's port, J (the
     /// passivity observer).
     pub energy: f64,
+    /// The forces given the last ticks, by tick modulo the capacity,
+    /// and the ticks given.
+    given: [[f64; 3]; LATENCY_CAPACITY],
+    /// The energy each of them was damped to take out, J, and the sum of
+    /// it over the forces given but not yet observed.
+    damped: [f64; LATENCY_CAPACITY],
+    pending: f64,
+    ticks: u64,
     pub totals: CouplingTotals,
 }
 
@@ -132,8 +160,14 @@ impl Coupling {
             self.felt_at = free;
             self.reaction = [0.0; 3];
             self.reaction_before = [0.0; 3];
+            // The ramp starts at rest where the proxy is: a spring and a
+            // damper measured against where the device was before the
+            // park would kick on the first tick back.
+            self.anchor = free;
+            self.anchor_before = free;
             self.ramp_from = Some(free);
             self.ramp_ticks = 0;
+            self.fresh = true;
             self.totals.ramps += 1;
         } else {
             self.proxy = None;
@@ -159,7 +193,8 @@ impl Coupling {
             self.felt_at = device;
             return device;
         };
-        self.device_before = self.device;
+        self.device_before = if self.fresh { device } else { self.device };
+        self.fresh = false;
         self.device = device;
         self.anchor_before = self.anchor;
         self.anchor = match self.ramp_from {
@@ -229,21 +264,41 @@ impl Coupling {
         let vd = sub(self.device, self.device_before).map(|x| x / dt);
         if self.params.passivity {
             // The observer: the energy the device has put into the virtual
-            // side; the controller: a damper on the device's motion that
-            // takes out exactly what this tick would leave below zero.
-            let e = self.energy - dot(f, vd) * dt;
+            // side. The device moved from its last pose to this one under
+            // a force given `latency_ticks + 1` ticks ago (held from
+            // then), so that is the pair whose work counts — pairing the
+            // motion with the force just computed would miss what holding
+            // a force over a tick adds.
+            let lag = self.params.latency_ticks as u64 + 1;
+            if self.ticks >= lag {
+                let i = ((self.ticks - lag) % LATENCY_CAPACITY as u64) as usize;
+                self.energy -= dot(self.given[i], vd) * dt;
+                self.pending -= self.damped[i];
+            }
+            // The controller: while the observed energy, with what the
+            // forces already on their way were damped to take out, is
+            // below zero, a damper on the device's motion that takes the
+            // rest out over the tick the force is held.
             let v2 = dot(vd, vd);
-            if e < 0.0 && v2 > 0.0 {
-                let alpha = -e / (dt * v2);
+            let deficit = self.energy + self.pending;
+            let mut damped = 0.0;
+            if deficit < 0.0 && v2 > 0.0 {
+                // No more than the device can render: a damper on a
+                // motion already a tick or more old, held for a tick,
+                // stiffer than that would feed the oscillation it damps.
+                let alpha = (-deficit / (dt * v2)).min(self.params.max_damping);
                 f = [0, 1, 2].map(|i| f[i] - alpha * vd[i]);
                 self.clamp(&mut f);
+                damped = alpha * v2 * dt;
                 self.totals.damped_ticks += 1;
-                self.totals.removed_j += -e;
+                self.totals.removed_j += damped;
             }
+            let i = (self.ticks % LATENCY_CAPACITY as u64) as usize;
+            self.damped[i] = damped;
+            self.pending += damped;
         }
-        // What a clamp after the controller leaves below zero is owed,
-        // and taken out on later ticks.
-        self.energy -= dot(f, vd) * dt;
+        self.given[(self.ticks % LATENCY_CAPACITY as u64) as usize] = f;
+        self.ticks += 1;
         f
     }
 

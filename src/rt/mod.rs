@@ -78,7 +78,7 @@ mod tick_plan;
 mod totals;
 
 pub use clock::{RunClock, monotonic_ns};
-pub use coupling::{Coupling, CouplingParams, CouplingTotals};
+pub use coupling::{Coupling, CouplingParams, CouplingTotals, LATENCY_CAPACITY};
 pub use error::{OutletError, ReplayError, RunError, SimError, ToolShapeError};
 pub use input::{
     COMMAND_CAPACITY, Command, Controls, Inputs, POSE_CAPACITY, Pose, UNIT_TOLERANCE, channels,

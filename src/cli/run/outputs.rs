@@ -118,6 +118,15 @@ pub fn print_summary(r: &rt::Report) {
         r.reconstruction_ops,
         r.queue_end
     );
+    if let Some(c) = &r.coupling {
+        say!(
+            "coupling: the passivity controller damped {} ticks ({:.3e} J taken out), the force was clamped on {}, {} ramps after a park",
+            c.damped_ticks,
+            c.removed_j,
+            c.clamped_ticks,
+            c.ramps
+        );
+    }
     say!("state hash {}", r.state_hash);
     if let Some(inv) = &r.invariants {
         if inv.hold {

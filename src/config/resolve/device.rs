@@ -9,7 +9,7 @@ use super::super::raw::{CouplingFile, DeviceFrameFile};
 use super::super::rotation::axis_angle;
 use crate::bounds::Reals;
 use crate::ipc::DeviceFrame;
-use crate::rt::CouplingParams;
+use crate::rt::{CouplingParams, LATENCY_CAPACITY};
 
 /// Grid metres per device unit: any positive factor a device would need.
 const SCALE: Reals = Reals::above(0.0, 1e6);
@@ -58,7 +58,27 @@ pub(super) fn coupling(
             STIFFNESS,
             "a stiffness (N/m)",
         )?,
+        max_damping: get(
+            "max_damping",
+            f.max_damping,
+            d.max_damping,
+            DAMPING,
+            "a damping (N·s/m)",
+        )?,
         passivity: f.passivity.unwrap_or(d.passivity),
+        latency_ticks: match f.latency_ticks {
+            Some(n) if n as usize >= LATENCY_CAPACITY => {
+                return Err(ctx.invalid(
+                    &p.k("latency_ticks"),
+                    format!(
+                        "the observer pairs motions with forces at most {} ticks late, got {n}",
+                        LATENCY_CAPACITY - 1
+                    ),
+                ));
+            }
+            Some(n) => n,
+            None => d.latency_ticks,
+        },
         ramp_s: get("ramp_s", f.ramp_s, d.ramp_s, RAMP, "a time (s)")?,
     }))
 }
