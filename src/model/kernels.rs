@@ -696,6 +696,43 @@ pub(crate) fn summation_deferred(model: &Model, ws: &mut Workspace) -> usize {
     sum_into(model, ws, model.deferred.iter().map(|&v| v as usize))
 }
 
+/// [`sum_vertex`], for the pool's second pass.
+#[inline(always)]
+pub(crate) fn sum_vertex_pub(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
+    sum_vertex(model, out, v)
+}
+
+/// The summed force of vertex `v` when every incidence is in the slots
+/// `span` covers (`out` is that piece of `Workspace::out`), summed as
+/// [`sum_vertex`] sums it (the same bits); `None` when one is not.
+#[inline(always)]
+pub(crate) fn sum_vertex_within(
+    model: &Model,
+    out: &[f32],
+    span: std::ops::Range<usize>,
+    v: usize,
+) -> Option<([f32; 3], usize)> {
+    let (a, b) = (model.inc_start[v] as usize, model.inc_end[v] as usize);
+    let (mut x, mut y, mut z) = (0f32, 0f32, 0f32);
+    for &o in &model.inc[a..b] {
+        // An incidence is a slot's x component, `o`; its y and z are at
+        // `o + LANES` and `o + 2·LANES`, inside the same slot.
+        let o = o as usize;
+        if o < span.start || o + 2 * L >= span.end {
+            return None;
+        }
+        let o = o - span.start;
+        // SAFETY: `o + 2·LANES` is inside `span`, checked above, and
+        // `out` is `span`'s piece of `Workspace::out`.
+        unsafe {
+            x += *out.get_unchecked(o);
+            y += *out.get_unchecked(o + L);
+            z += *out.get_unchecked(o + 2 * L);
+        }
+    }
+    Some(([x, y, z], b - a))
+}
+
 /// Phase (c) for the vertices `vs`.
 #[inline(always)]
 fn sum_into(model: &Model, ws: &mut Workspace, vs: impl Iterator<Item = usize>) -> usize {

@@ -206,6 +206,12 @@ pub struct Workspace {
     pub(crate) pool: std::sync::Arc<Pool>,
     /// Per chunk of tiles in phase (e): its feedback and vertices tested.
     pub(crate) partial: Vec<(Feedback, usize)>,
+    /// Phases (a) and (c) fused on the pool: per layout vertex, room for
+    /// the vertices a worker could not sum with its own elements (some
+    /// of theirs were another worker's), each worker's list in its own
+    /// vertices' range; and per worker, how many it left.
+    pub(crate) crossing: Vec<u32>,
+    pub(crate) crossing_len: Vec<usize>,
 }
 
 impl Model {
@@ -411,12 +417,15 @@ impl Workspace {
             lane_diag: vec![0.0; model.batch_cap * LANES],
             pool: std::sync::Arc::new(Pool::new(1)),
             partial: vec![Default::default(); kernels::collision_chunks(model)],
+            crossing: vec![0; model.static_nv],
+            crossing_len: vec![0; 1],
         }
     }
 
     /// Steps with this workspace run on `pool`'s threads (made before the
     /// loop starts: see [`Pool`]). Their results do not change.
     pub fn set_pool(&mut self, pool: std::sync::Arc<Pool>) {
+        self.crossing_len = vec![0; pool.threads()];
         self.pool = pool;
     }
 

@@ -77,26 +77,155 @@ pub(crate) fn elastic(
     (range.len() * super::LANES) as u64
 }
 
-/// Phase (c) for vertices `range`, split evenly between the workers.
-/// Returns the element-vertex terms summed.
-pub(crate) fn summation(
+/// Phases (a) and (c) of the layout fused per worker, as one thread runs
+/// them: the tiles split between the workers by slots, each worker's
+/// tiles in order, each tile's elements and then its vertices while
+/// their forces are in cache. A vertex sits in the tile of the last batch
+/// that touches it, so a worker has every force of its vertices but
+/// those with an element in an earlier worker's tiles (or made by
+/// topology change: those are summed again with the made batches); it
+/// leaves those, the crossing vertices, in its list, and they are summed
+/// after the barrier. Each vertex is summed over its incidence list in
+/// its order, as on one thread: the same bits. Returns the element lanes
+/// done and the element-vertex terms summed.
+pub(crate) fn elastic_summed(
     pool: &Pool,
     model: &Model,
+    state: &mut State,
     ws: &mut Workspace,
-    range: std::ops::Range<usize>,
-) -> u64 {
+) -> (u64, u64) {
+    let tiles = &model.tiles;
+    if tiles.is_empty() {
+        return (0, 0);
+    }
+    let batches = &model.batches;
+    let first = batches[tiles[0].batches.0 as usize].slot0 as usize;
+    let last = batches[model.static_batches - 1];
+    let slots = (last.slot0 + last.n) as usize - first;
+    // The first tile of worker w's share of the slots.
+    let bound = |w: usize, n: usize| {
+        let s = first + share(slots, w, n).start;
+        tiles.partition_point(|t| (batches[t.batches.0 as usize].slot0 as usize) < s)
+    };
+    let workers = AtomicUsize::new(1);
     let terms = AtomicUsize::new(0);
+    let u = &state.u;
+    let q = Parts::new(&mut state.q);
+    let out = Parts::new(&mut ws.out);
+    let [fx, fy, fz] = &mut ws.force;
+    let force = [fx, fy, fz].map(|f| Parts::new(f.as_mut_slice()));
+    let crossing = Parts::new(ws.crossing.as_mut_slice());
+    let crossing_len = Parts::new(ws.crossing_len.as_mut_slice());
+    pool.run(&|w, n| {
+        let (t0, t1) = (
+            bound(w, n),
+            if w + 1 == n {
+                tiles.len()
+            } else {
+                bound(w + 1, n)
+            },
+        );
+        if w == 0 {
+            workers.store(n, Relaxed);
+        }
+        // SAFETY: each worker writes its own count (`crossing_len` has
+        // one per thread of the pool, and `n` is at most that).
+        let len = unsafe { &mut crossing_len.part(w..w + 1)[0] };
+        *len = 0;
+        if t0 == t1 {
+            return;
+        }
+        let (b0, b1) = (
+            tiles[t0].batches.0 as usize,
+            tiles[t1 - 1].batches.1 as usize,
+        );
+        let (v0, v1) = (
+            tiles[t0].vertices.0 as usize,
+            tiles[t1 - 1].vertices.1 as usize,
+        );
+        let (qs, os) = kernels::batch_spans(model, b0..b1);
+        // SAFETY: the workers' tile ranges are consecutive and disjoint
+        // (bounds in worker order), and so are their batches' spans and
+        // their vertices (`check_pieces`).
+        let (q, out, f, cross) = unsafe {
+            (
+                q.part(qs.clone()),
+                out.part(os.clone()),
+                force.each_ref().map(|f| f.part(v0..v1)),
+                crossing.part(v0..v1),
+            )
+        };
+        let mut summed = 0;
+        for tile in &tiles[t0..t1] {
+            let (tb0, tb1) = (tile.batches.0 as usize, tile.batches.1 as usize);
+            let (tq, to) = kernels::batch_spans(model, tb0..tb1);
+            kernels::elastic_into(
+                model,
+                u,
+                &mut q[tq.start - qs.start..tq.end - qs.start],
+                &mut out[to.start - os.start..to.end - os.start],
+                tb0..tb1,
+            );
+            for v in tile.vertices.0 as usize..tile.vertices.1 as usize {
+                match kernels::sum_vertex_within(model, out, os.clone(), v) {
+                    Some((sum, terms)) => {
+                        for c in 0..3 {
+                            f[c][v - v0] = sum[c];
+                        }
+                        summed += terms;
+                    }
+                    None => {
+                        cross[*len] = v as u32;
+                        *len += 1;
+                    }
+                }
+            }
+        }
+        terms.fetch_add(summed, Relaxed);
+    });
+    // The crossing vertices, every force now written: each list by one
+    // worker (lists in their workers' vertex ranges, so disjoint).
+    let lists = workers.into_inner();
     let out = &ws.out;
     let [fx, fy, fz] = &mut ws.force;
     let force = [fx, fy, fz].map(|f| Parts::new(f.as_mut_slice()));
+    let (cross, cross_len) = (&ws.crossing, &ws.crossing_len);
     pool.run(&|w, n| {
-        let s = share(range.len(), w, n);
-        let mine = range.start + s.start..range.start + s.end;
-        // SAFETY: `share` gives the workers disjoint vertex ranges.
-        let f = force.each_ref().map(|f| unsafe { f.part(mine.clone()) });
-        terms.fetch_add(kernels::summation_into(model, out, f, mine), Relaxed);
+        let mut summed = 0;
+        for l in (w..lists).step_by(n) {
+            let (t0, t1) = (
+                bound(l, lists),
+                if l + 1 == lists {
+                    tiles.len()
+                } else {
+                    bound(l + 1, lists)
+                },
+            );
+            if t0 == t1 {
+                continue;
+            }
+            let (v0, v1) = (
+                tiles[t0].vertices.0 as usize,
+                tiles[t1 - 1].vertices.1 as usize,
+            );
+            // SAFETY: list l's vertices are in its worker's vertex range,
+            // and the ranges are disjoint; each list goes to one worker.
+            let f = unsafe { force.each_ref().map(|f| f.part(v0..v1)) };
+            for &v in &cross[v0..v0 + cross_len[l]] {
+                let v = v as usize;
+                let (sum, n) = kernels::sum_vertex_pub(model, out, v);
+                for c in 0..3 {
+                    f[c][v - v0] = sum[c];
+                }
+                summed += n;
+            }
+        }
+        terms.fetch_add(summed, Relaxed);
     });
-    terms.into_inner() as u64
+    (
+        (model.static_batches * super::LANES) as u64,
+        terms.into_inner() as u64,
+    )
 }
 
 /// The first vertex of the tiles from `t` on (every vertex when `t` is
@@ -263,6 +392,32 @@ mod tests {
             feedback.push(r.feedback);
         }
         (s.hash(&m), work, feedback)
+    }
+
+    #[test]
+    fn the_fused_phase_leaves_only_the_vertices_on_a_workers_border() {
+        let grid = VoxelGrid::full([24, 24, 24], 1e-3);
+        let l = layout::build(&grid, &BuildOptions::plain(0));
+        let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
+        let m = Model::new(&l, &[mat], Params::default()).unwrap();
+        assert!(m.tiles.len() >= 3, "{} tiles", m.tiles.len());
+        for threads in [2, 3] {
+            let mut s = State::new(&m);
+            let mut ws = Workspace::new(&m);
+            ws.set_pool(Arc::new(Pool::new(threads)));
+            crate::model::step(&m, &mut s, &mut ws, None, &mut WallClock::default());
+            let crossing: usize = ws.crossing_len.iter().sum();
+            // The first worker has every force of its vertices; the others
+            // leave the vertices they share with an earlier worker's tiles:
+            // some, and far fewer than their own.
+            assert_eq!(ws.crossing_len[0], 0);
+            assert!(crossing > 0, "{threads} threads");
+            assert!(
+                crossing * 8 < m.static_nv,
+                "{threads} threads: {crossing} of {} vertices crossing",
+                m.static_nv
+            );
+        }
     }
 
     #[test]

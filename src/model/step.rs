@@ -172,10 +172,12 @@ fn pooled_phases(
 ) {
     pooled::check_pieces(model);
     let t0 = clock.now_ns();
-    r.work.elastic += pooled::elastic(pool, model, state, ws, 0..model.static_batches);
+    let (lanes, terms) = pooled::elastic_summed(pool, model, state, ws);
+    r.work.elastic += lanes;
+    r.work.summation += terms;
+    // Fused, the layout's summation is timed with its elements.
     let t1 = clock.now_ns();
-    r.work.summation += pooled::summation(pool, model, ws, 0..model.static_nv);
-    let t2 = clock.now_ns();
+    let t2 = t1;
     let made = model.static_batches..model.batches.len();
     r.work.elastic += pooled::elastic(pool, model, state, ws, made);
     let t3 = clock.now_ns();
