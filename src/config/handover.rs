@@ -18,6 +18,8 @@ impl<'a> From<&'a Scene> for SimScene<'a> {
             anchors: &s.anchors,
             params: s.params,
             tool: s.tool,
+            tool_mode: s.tool_mode,
+            more_tools: s.more_tools.iter().map(|t| t.spec).collect(),
             cut: s.cut,
             realtime: s.realtime,
         }

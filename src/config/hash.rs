@@ -51,6 +51,11 @@ impl Scene {
             }
         );
         h.bytes(params.as_bytes());
+        // Tools beyond the one pushing tool: only then, so that a
+        // single-tool scene keeps the hash it had before there were more.
+        if self.tool_mode != crate::cut::ToolMode::Push || !self.more_tools.is_empty() {
+            h.bytes(format!("|{:?}|{:?}", self.tool_mode, self.more_tools).as_bytes());
+        }
         h.0
     }
 }

@@ -70,17 +70,42 @@ pub struct Scene {
     pub capacity: Capacity,
     /// Step parameters of the elastic model.
     pub params: crate::model::Params,
-    /// The rigid tool's shape, metres.
+    /// Tool 0's shape, metres (`tool.shape`, or `tools[0].shape`).
     pub tool: crate::model::ToolShape,
-    /// The frame a tracker's poses arrive in (`tool.device_frame`).
+    /// What tool 0 does at the start (`mode`; default `Push`).
+    pub tool_mode: crate::cut::ToolMode,
+    /// The frame tool 0's tracker's poses arrive in (`device_frame`).
+    /// Tool 0's coupling is `realtime.coupling`.
     pub device_frame: crate::ipc::DeviceFrame,
+    /// The tools with ids 1, 2, … (`tools[1..]`; empty with one tool).
+    pub more_tools: Vec<SceneTool>,
     /// Cutting and reconstruction tunables.
     pub cut: crate::cut::CutParams,
     /// The real-time loop's tunables and the virtual clock's costs.
     pub realtime: crate::rt::RtParams,
 }
 
+/// A tool of the scene's `tools` list after the first: what the loop runs
+/// it with, and the frame its tracker's poses arrive in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneTool {
+    pub spec: crate::rt::ToolSpec,
+    pub device_frame: crate::ipc::DeviceFrame,
+}
+
 impl Scene {
+    /// How many tools the scene has (ids `0..tool_count()`).
+    pub fn tool_count(&self) -> usize {
+        1 + self.more_tools.len()
+    }
+
+    /// The device frame of every tool, by id.
+    pub fn device_frames(&self) -> Vec<crate::ipc::DeviceFrame> {
+        std::iter::once(self.device_frame)
+            .chain(self.more_tools.iter().map(|t| t.device_frame))
+            .collect()
+    }
+
     /// The options the scene's layout is built with.
     pub fn build_options(&self) -> BuildOptions {
         BuildOptions {

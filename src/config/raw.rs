@@ -40,9 +40,14 @@ pub struct SceneFile {
     /// Dynamics of the elastic model.
     #[serde(default)]
     pub model: ModelFile,
-    /// The rigid tool.
+    /// The rigid tool: one tool, id 0 (default: a sphere of 4 voxels,
+    /// pushing). Not with `tools`.
     #[serde(default)]
-    pub tool: ToolFile,
+    pub tool: Option<ToolFile>,
+    /// Several tools at once, ids 0, 1, … in order, at most
+    /// `model::TOOL_CAPACITY` (default: none; `tool` gives the one).
+    #[serde(default)]
+    pub tools: Option<Vec<ToolFile>>,
     /// Cutting and reconstruction.
     #[serde(default)]
     pub cutting: CuttingFile,
@@ -439,6 +444,10 @@ pub struct ToolFile {
     pub device_frame: Option<DeviceFrameFile>,
     /// The device's virtual coupling to the tool (default: none).
     pub coupling: Option<CouplingFile>,
+    /// What the tool does at the start: `Push`, `Blade` (a capsule only)
+    /// or `Grasp` (default: `Push`; a trajectory's mode overrides tool
+    /// 0's).
+    pub mode: Option<super::trajectory::ToolModeFile>,
 }
 
 /// The device tied to a proxy tool by a spring-damper, SI units; every

@@ -191,7 +191,8 @@ pub struct Cutter {
     pub(crate) momentum: edit::MomentumLedger,
     pub(crate) scratch: refine::Scratch,
     pub(crate) sweep_batch: usize,
-    pub(crate) blade_prev: Option<([f32; 3], [f32; 3])>,
+    /// Per tool id: its blade's edge a tick ago (`None`: not a blade then).
+    pub(crate) blade_prev: [Option<([f32; 3], [f32; 3])>; crate::model::TOOL_CAPACITY],
     /// Deformed voxel centres of the blade's box, each computed once
     /// (reserved for [`BLADE_BOX`] voxels; a larger box computes them as
     /// it goes).
@@ -231,7 +232,7 @@ impl Cutter {
             },
             scratch: refine::Scratch::new(ecap),
             sweep_batch: 0,
-            blade_prev: None,
+            blade_prev: [None; crate::model::TOOL_CAPACITY],
             blade_centres: FixedVec::with_capacity(BLADE_BOX),
             mean_round: vec![0; ecap],
             mean_u: vec![[0.0; 3]; ecap],
@@ -286,7 +287,19 @@ impl Cutter {
         ws: &Workspace,
         tool: Option<(&Tool, ToolMode)>,
     ) -> CutReport {
-        self.find(tissue, ws, tool)
+        self.find(tissue, ws, &[tool.map(|(t, m)| (*t, m))])
+    }
+
+    /// [`Cutter::separate`] with several tools, by id (at most
+    /// `model::TOOL_CAPACITY`): every blade among them cuts along its own
+    /// path since the last tick. Allocates nothing.
+    pub fn separate_tools(
+        &mut self,
+        tissue: &mut Tissue,
+        ws: &Workspace,
+        tools: &[Option<(Tool, ToolMode)>],
+    ) -> CutReport {
+        self.find(tissue, ws, tools)
     }
 
     /// Phase (b)'s releasing: up to `faces` of the waiting faces, oldest

@@ -9,7 +9,9 @@
 //! (the step's, the cutter's, the grasp's); the tissue is handed to it.
 
 use super::{Budget, CutParams, CutReport, Cutter};
-use crate::model::{self, Grasp, PhaseClock, Phases, StepReport, Tool, ToolMode, Workspace};
+use crate::model::{
+    self, Feedback, Grasp, PhaseClock, Phases, StepReport, TOOL_CAPACITY, Tool, ToolMode, Workspace,
+};
 use crate::tissue::Tissue;
 
 /// What a tick's phases may do, decided as the tick goes, on the clock
@@ -51,13 +53,14 @@ impl<C: PhaseClock> Plan<C> for FixedPlan {
     }
 }
 
-/// The workspaces of a tick: the step's, the cutter's and the grasp's,
-/// all reserved when made.
+/// The workspaces of a tick: the step's, the cutter's and the grasps'
+/// (one per tool id), all reserved when made.
 #[derive(Debug, Clone)]
 pub struct Pipeline {
     pub ws: Workspace,
     pub cutter: Cutter,
-    pub grasp: Grasp,
+    /// Per tool id, its grasp.
+    pub grasps: [Grasp; TOOL_CAPACITY],
 }
 
 impl Pipeline {
@@ -66,7 +69,7 @@ impl Pipeline {
         Self {
             ws: Workspace::new(&tissue.model),
             cutter: Cutter::new(tissue, params),
-            grasp: Grasp::default(),
+            grasps: std::array::from_fn(|_| Grasp::default()),
         }
     }
 
@@ -83,11 +86,61 @@ impl Pipeline {
         plan: &mut impl Plan<C>,
         clock: &mut C,
     ) -> (StepReport, CutReport) {
-        let push = tool.filter(|(_, m)| *m != ToolMode::Grasp).map(|(t, _)| t);
+        let mut fb = [Feedback::default()];
+        self.tick_tools(
+            tissue,
+            &[tool.map(|(t, m)| (*t, m))],
+            &mut fb,
+            steps,
+            plan,
+            clock,
+        )
+    }
+
+    /// [`Pipeline::tick`] with several tools, by id (`None`: the id takes
+    /// no part; at most [`TOOL_CAPACITY`]): every pushing and cutting
+    /// tool collides in each step, every grasping tool holds its own
+    /// vertices after them, every blade cuts along its own path. Each
+    /// tool's feedback goes into `feedback` at its id (its last step's
+    /// reaction, or its grasp's); the report's feedback is the first
+    /// tool's that took part. With one tool it is [`Pipeline::tick`], bit
+    /// for bit. Allocates nothing.
+    ///
+    /// # Panics
+    ///
+    /// With more than [`TOOL_CAPACITY`] tools, or `feedback` shorter than
+    /// `tools`.
+    pub fn tick_tools<C: PhaseClock>(
+        &mut self,
+        tissue: &mut Tissue,
+        tools: &[Option<(Tool, ToolMode)>],
+        feedback: &mut [Feedback],
+        steps: u32,
+        plan: &mut impl Plan<C>,
+        clock: &mut C,
+    ) -> (StepReport, CutReport) {
+        let n = tools.len();
+        assert!(n <= TOOL_CAPACITY, "at most {TOOL_CAPACITY} tools");
+        assert!(feedback.len() >= n, "a feedback for every tool");
+        let mut push = [None; TOOL_CAPACITY];
+        for (p, t) in push.iter_mut().zip(tools) {
+            *p = t.filter(|(_, m)| *m != ToolMode::Grasp).map(|(t, _)| t);
+        }
+        let push = &push[..n];
         let mut r = StepReport::default();
+        for f in feedback[..n].iter_mut() {
+            *f = Feedback::default();
+        }
         for _ in 0..steps {
             let t0 = clock.now_ns();
-            let s = model::step(&tissue.model, &mut tissue.state, &mut self.ws, push, clock);
+            let s = model::step_tools(
+                &tissue.model,
+                &mut tissue.state,
+                &mut self.ws,
+                push,
+                feedback,
+                clock,
+            );
             r.ns.add(&plan.stepped(&s, t0, clock));
             r.work.add(&s.work);
             r.feedback = s.feedback;
@@ -96,15 +149,24 @@ impl Pipeline {
         let mut c = CutReport::default();
         let tb = clock.now_ns();
         if steps > 0 {
-            match tool {
-                Some((t, ToolMode::Grasp)) => {
-                    r.feedback = self
-                        .grasp
-                        .hold(&tissue.model, &mut tissue.state, &self.ws, t)
+            let mut first = true;
+            for (i, t) in tools.iter().enumerate() {
+                match t {
+                    Some((t, ToolMode::Grasp)) => {
+                        feedback[i] =
+                            self.grasps[i].hold(&tissue.model, &mut tissue.state, &self.ws, t)
+                    }
+                    _ => self.grasps[i].let_go(),
                 }
-                _ => self.grasp.let_go(),
+                if first && t.is_some() {
+                    r.feedback = feedback[i];
+                    first = false;
+                }
             }
-            c = self.cutter.separate(tissue, &self.ws, tool);
+            for g in &mut self.grasps[n..] {
+                g.let_go();
+            }
+            c = self.cutter.separate_tools(tissue, &self.ws, tools);
             let faces = plan.faces(&c, tb, clock);
             let tf = clock.now_ns();
             self.cutter.release(tissue, faces, &mut c);

@@ -95,7 +95,7 @@ impl Cutter {
         &mut self,
         tissue: &mut Tissue,
         ws: &Workspace,
-        tool: Option<(&Tool, ToolMode)>,
+        tools: &[Option<(Tool, ToolMode)>],
     ) -> CutReport {
         let Tissue {
             topology: t,
@@ -105,11 +105,18 @@ impl Cutter {
         let mut c = CutReport::default();
         self.touched_points.clear();
         self.new_visit_round();
-        let blade = tool
-            .filter(|(_, m)| *m == ToolMode::Blade)
-            .map(|(edge, _)| edge);
-        if blade.is_none() {
-            self.blade_prev = None;
+        let blade = |i: usize| {
+            tools
+                .get(i)
+                .copied()
+                .flatten()
+                .filter(|(_, m)| *m == ToolMode::Blade)
+                .map(|(edge, _)| edge)
+        };
+        for (i, prev) in self.blade_prev.iter_mut().enumerate() {
+            if blade(i).is_none() {
+                *prev = None;
+            }
         }
         if !self.room_for_one(t, model, &mut c) {
             return c;
@@ -117,8 +124,10 @@ impl Cutter {
         if self.params.tearing {
             self.tear(t, model, ws, &mut c);
         }
-        if let Some(edge) = blade {
-            self.blade(t, model, state, edge, &mut c);
+        for i in 0..tools.len().min(self.blade_prev.len()) {
+            if let Some(edge) = blade(i) {
+                self.blade(t, model, state, i, &edge, &mut c);
+            }
         }
         c.pending = self.pending.len() as u32;
         c
@@ -324,11 +333,12 @@ impl Cutter {
         t: &mut Topology,
         model: &Model,
         state: &State,
+        id: usize,
         tool: &Tool,
         c: &mut CutReport,
     ) {
         let (a1, b1) = tool.segment();
-        let Some((a0, b0)) = self.blade_prev.replace((a1, b1)) else {
+        let Some((a0, b0)) = self.blade_prev[id].replace((a1, b1)) else {
             return;
         };
         let pts = [a0, b0, a1, b1];

@@ -40,7 +40,7 @@ pub mod topology;
 pub use error::{FinishError, NodeError, PortError, PortsError, ServiceError};
 pub use frame::DeviceFrame;
 pub use nudge::{NUDGE_AFTER, NUDGE_MAX, Nudge, nudge_publishers, nudge_subscribers};
-pub use outlet::{outlet, outlet_in_frame};
+pub use outlet::{outlet, outlet_in_frame, outlet_in_frames};
 pub use ports::{OUT_CAPACITY, Ports, SNAPSHOT_BUFFERS, TOPOLOGY_CHUNK, TOPOLOGY_POOL};
 pub use services::{
     FEEDBACK_BUFFER, FEEDBACK_EVENT, INPUT_BUFFER, SNAPSHOT_BUFFER, SNAPSHOT_EVENT, STATS_BUFFER,

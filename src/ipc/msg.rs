@@ -11,7 +11,8 @@ use iceoryx2::prelude::ZeroCopySend;
 pub use super::topology::{ELEMENT_WORDS, FACE_OUTER, FACE_RELEASED, FACE_WORDS};
 pub use crate::rt::stats::TickRecord;
 
-/// Reaction on the tool, every tick (service `<prefix>/feedback`).
+/// Reaction on a tool, every tick (service `<prefix>/feedback`): one
+/// sample per tool of the scene, in id order.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("grm_Feedback")]
@@ -26,9 +27,12 @@ pub struct Feedback {
     pub torque: [f64; 3],
     /// Vertices the tool pushed out this tick.
     pub contacts: u32,
-    /// 1 when a tool took part in the tick.
+    /// 1 when the tool took part in the tick.
     pub tool: u8,
-    pub _pad: [u8; 3],
+    /// Which tool this is (its index in the scene's `tools`; 0 for the
+    /// one `tool`).
+    pub tool_id: u8,
+    pub _pad: [u8; 2],
     /// The `seq` of the newest pose the loop had received when the tick
     /// took its inputs (0: none yet): the pose this feedback answers.
     pub pose_seq: u64,
@@ -55,7 +59,11 @@ pub struct Pose {
     pub mode: u8,
     /// Buttons pressed, one bit each (not used by the loop yet).
     pub buttons: u8,
-    pub _pad: [u8; 10],
+    /// Which tool the pose moves (its index in the scene's `tools`; 0 for
+    /// the one `tool`). A pose for an id the scene lacks is refused and
+    /// counted (the report's `unknown_tool_poses`).
+    pub tool_id: u8,
+    pub _pad: [u8; 9],
 }
 
 /// Leave the tool's mode as it is.
@@ -235,6 +243,8 @@ mod tests {
         assert_eq!(core::mem::offset_of!(TopologyHeader, dims), 56);
         assert_eq!(core::mem::offset_of!(TopologyHeader, per_level), 68);
         assert_eq!(core::mem::offset_of!(Pose, mode), 44);
+        assert_eq!(core::mem::offset_of!(Pose, tool_id), 46);
+        assert_eq!(core::mem::offset_of!(Feedback, tool_id), 69);
         assert_eq!(core::mem::offset_of!(Feedback, contacts), 64);
         assert_eq!(core::mem::offset_of!(Feedback, pose_seq), 72);
         assert_eq!(core::mem::offset_of!(Feedback, pose_timestamp_ns), 80);

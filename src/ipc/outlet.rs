@@ -2,8 +2,10 @@
 //!
 //! - **In**, on the loop's own thread: before the tick takes its inputs,
 //!   what arrived on the pose and control services goes into the loop's
-//!   channels, poses mapped from the device's frame to the grid's. Receiving allocates nothing.
-//! - **Out**: the tick hands its feedback, the previous tick's complete
+//!   channels, poses mapped from their tool's device frame to the grid's.
+//!   Receiving allocates nothing.
+//! - **Out**: the tick hands its feedback (one sample per tool, in id
+//!   order, each with its `tool_id`), the previous tick's complete
 //!   record, every few ticks a snapshot (into one of the buffers reserved
 //!   at start-up) and, when a topology pass ends, its records to the
 //!   publisher thread over the bounded channel. A full channel, no free
@@ -28,13 +30,24 @@ pub fn outlet(opts: IpcOptions) -> MakeOutlet {
     outlet_in_frame(opts, DeviceFrame::default())
 }
 
-/// The same, with trackers' poses in `frame` (the scene's
+/// The same, with tool 0's trackers' poses in `frame` (the scene's
 /// `tool.device_frame`) and the feedback sent back in it.
 pub fn outlet_in_frame(opts: IpcOptions, frame: DeviceFrame) -> MakeOutlet {
+    outlet_in_frames(opts, &[frame])
+}
+
+/// The same with a frame per tool id (`config::Scene::device_frames`);
+/// tools past the list's end, and past `rt::TOOL_CAPACITY`, take the
+/// grid's.
+pub fn outlet_in_frames(opts: IpcOptions, frames: &[DeviceFrame]) -> MakeOutlet {
+    let mut each = [DeviceFrame::default(); crate::rt::TOOL_CAPACITY];
+    for (e, f) in each.iter_mut().zip(frames) {
+        *e = *f;
+    }
     Box::new(move |sim| {
         let mut ports = Ports::new(&opts, &sim.tissue.model, &sim.tissue.topology)
             .map_err(|e| OutletError::Make(Box::new(e)))?;
-        ports.frame = frame;
+        ports.frames = each;
         // Every service served; topologies only when passes run.
         let topology = if opts.topology_chunk > 0 {
             "topology,"
@@ -49,14 +62,16 @@ pub fn outlet_in_frame(opts: IpcOptions, frame: DeviceFrame) -> MakeOutlet {
     })
 }
 
-fn mode_command(mode: u8) -> Option<Command> {
-    Some(match mode {
-        msg::MODE_OFF => Command::Tool(None),
-        msg::MODE_PUSH => Command::Tool(Some(ToolMode::Push)),
-        msg::MODE_BLADE => Command::Tool(Some(ToolMode::Blade)),
-        msg::MODE_GRASP => Command::Tool(Some(ToolMode::Grasp)),
+/// The command a pose's `mode` asks of its tool `tool`.
+fn mode_command(tool: u8, mode: u8) -> Option<Command> {
+    let m = match mode {
+        msg::MODE_OFF => None,
+        msg::MODE_PUSH => Some(ToolMode::Push),
+        msg::MODE_BLADE => Some(ToolMode::Blade),
+        msg::MODE_GRASP => Some(ToolMode::Grasp),
         _ => return None,
-    })
+    };
+    Some(Command::tool_mode(tool, m))
 }
 
 impl Outlet for Ports {
@@ -105,17 +120,25 @@ impl Outlet for Ports {
             };
             self.counts.poses += 1;
             got_pose = true;
-            self.answers = (p.seq, p.timestamp_ns);
-            // A mode change is a tool command; one the channel could not
-            // take is tried again with the next pose.
-            if p.mode != msg::MODE_KEEP
-                && p.mode != self.last_mode
-                && mode_command(p.mode).is_none_or(|c| controls.command(c))
-            {
-                self.last_mode = p.mode;
+            // A pose for a tool id past the capacity goes on to the loop,
+            // which refuses and counts it; it asks no mode and answers no
+            // feedback.
+            let id = p.tool_id as usize;
+            if let Some(answers) = self.answers.get_mut(id) {
+                *answers = (p.seq, p.timestamp_ns);
+                // A mode change is a tool command; one the channel could
+                // not take is tried again with the next pose.
+                if p.mode != msg::MODE_KEEP
+                    && p.mode != self.last_mode[id]
+                    && mode_command(p.tool_id, p.mode).is_none_or(|c| controls.command(c))
+                {
+                    self.last_mode[id] = p.mode;
+                }
             }
-            let (position, orientation) = self.frame.to_grid(p.position, p.orientation);
+            let frame = self.frames.get(id).copied().unwrap_or_default();
+            let (position, orientation) = frame.to_grid(p.position, p.orientation);
             controls.pose(crate::rt::Pose {
+                tool: p.tool_id,
                 seq: p.seq,
                 position,
                 orientation,
@@ -134,17 +157,24 @@ impl Outlet for Ports {
             let _ = self.hand(Out::Stats(*prev));
         }
         let r = out.record;
-        let _ = self.hand(Out::Feedback(msg::Feedback {
-            tick: r.tick,
-            time_ns: r.start_ns,
-            force: self.frame.to_device(out.feedback.force),
-            torque: self.frame.to_device(out.feedback.torque),
-            contacts: out.feedback.contacts,
-            tool: r.tool,
-            _pad: [0; 3],
-            pose_seq: self.answers.0,
-            pose_timestamp_ns: self.answers.1,
-        }));
+        // One sample per tool, in id order; tool 0's is what a single-tool
+        // scene has always sent.
+        for (i, f) in out.feedbacks.iter().enumerate() {
+            let frame = self.frames[i];
+            let answers = self.answers[i];
+            let _ = self.hand(Out::Feedback(msg::Feedback {
+                tick: r.tick,
+                time_ns: r.start_ns,
+                force: frame.to_device(f.force),
+                torque: frame.to_device(f.torque),
+                contacts: f.contacts,
+                tool: out.tools.get(i).is_some_and(Option::is_some) as u8,
+                tool_id: i as u8,
+                _pad: [0; 2],
+                pose_seq: answers.0,
+                pose_timestamp_ns: answers.1,
+            }));
+        }
         if self.snapshot_every > 0 && r.tick.is_multiple_of(self.snapshot_every as u64) {
             self.snapshot(out);
         }

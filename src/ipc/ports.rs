@@ -59,12 +59,14 @@ pub struct Ports {
     /// The publisher thread, unparked after each tick's hand-over.
     pub(super) wake: std::thread::Thread,
     pub(super) snapshot_every: u32,
-    pub(super) last_mode: u8,
-    /// The `seq` and `timestamp_ns` of the newest pose received: what the
-    /// next feedback answers.
-    pub(super) answers: (u64, u64),
-    /// Poses arrive in it; feedback goes back in it.
-    pub(super) frame: super::DeviceFrame,
+    /// Per tool id, the last mode its poses asked for.
+    pub(super) last_mode: [u8; crate::rt::TOOL_CAPACITY],
+    /// Per tool id, the `seq` and `timestamp_ns` of its newest pose
+    /// received: what its next feedback answers.
+    pub(super) answers: [(u64, u64); crate::rt::TOOL_CAPACITY],
+    /// Per tool id, the frame its poses arrive in and its feedback goes
+    /// back in (`tool.device_frame`, or each of `tools`'s).
+    pub(super) frames: [super::DeviceFrame; crate::rt::TOOL_CAPACITY],
     /// A snapshot buffer whose hand-over failed, used first next time.
     pub(super) spare: Option<Box<[f32]>>,
     pub(super) topology: Option<TopologyOut>,
@@ -164,9 +166,9 @@ impl Ports {
             free,
             publisher: Some(publisher),
             snapshot_every: opts.snapshot_every,
-            last_mode: msg::MODE_KEEP,
-            answers: (0, 0),
-            frame: super::DeviceFrame::default(),
+            last_mode: [msg::MODE_KEEP; crate::rt::TOOL_CAPACITY],
+            answers: [(0, 0); crate::rt::TOOL_CAPACITY],
+            frames: [super::DeviceFrame::default(); crate::rt::TOOL_CAPACITY],
             spare: None,
             topology,
             pose_nudge: Nudge::default(),

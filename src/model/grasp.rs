@@ -71,6 +71,11 @@ impl Grasp {
         self.held.len()
     }
 
+    /// The vertices held, with their offsets in the tool's frame (m).
+    pub fn held_vertices(&self) -> &[(u32, [f32; 3])] {
+        &self.held
+    }
+
     /// Lets go (the tool left the mode); the next [`Grasp::hold`] takes
     /// hold anew.
     pub fn let_go(&mut self) {

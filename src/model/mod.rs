@@ -53,8 +53,8 @@ pub use kernels::{Kernel, force_kernel, kernel};
 pub use material::{Damping, Material};
 pub use params::{Mode, Params};
 pub use pool::{Pool, SPIN, allowed_cpus, share};
-pub use step::{PhaseClock, Phases, StepReport, WallClock, step};
-pub use tool::{Feedback, Tool, ToolMode, ToolShape, pose_parts};
+pub use step::{PhaseClock, Phases, StepReport, WallClock, step, step_tools};
+pub use tool::{Feedback, TOOL_CAPACITY, Tool, ToolMode, ToolShape, pose_parts};
 
 use crate::fixed::FixedVec;
 

@@ -89,18 +89,47 @@ pub fn step(
     tool: Option<&Tool>,
     clock: &mut impl PhaseClock,
 ) -> StepReport {
+    let mut fb = [Feedback::default()];
+    step_tools(model, state, ws, &[tool.copied()], &mut fb, clock)
+}
+
+/// [`step`] with several tools (ids `0..tools.len()`, at most
+/// [`super::TOOL_CAPACITY`]): phase (e) pushes the tissue out of each
+/// tool present, in id order, and writes each one's reaction into
+/// `feedback` at its id (zero for an absent one); the report's
+/// `feedback` is the first present tool's, its collision work all of
+/// theirs. With one tool it is [`step`], bit for bit. In
+/// [`Mode::Implicit`] the first present tool is the constraint inside the
+/// iterations; the others push after them. Allocates nothing.
+///
+/// # Panics
+///
+/// As [`step`]; and when `feedback` is shorter than `tools`.
+pub fn step_tools(
+    model: &Model,
+    state: &mut State,
+    ws: &mut Workspace,
+    tools: &[Option<Tool>],
+    feedback: &mut [Feedback],
+    clock: &mut impl PhaseClock,
+) -> StepReport {
+    assert!(feedback.len() >= tools.len(), "a feedback for every tool");
     kernels::check_state(model, state);
     kernels::check_workspace(model, ws);
     let mut r = StepReport::default();
     if let Mode::Implicit { iterations, rho } = model.params.mode {
-        let t4 = implicit::solve(model, state, ws, (iterations, rho), tool, clock, &mut r);
+        let first = tools.iter().flatten().next();
+        let t4 = implicit::solve(model, state, ws, (iterations, rho), first, clock, &mut r);
         // The tool's reaction is what the iterations left unbalanced at
         // the vertices it held, plus the last push out, as in phase (e).
         let held = r.feedback;
-        collide(model, state, ws, tool, clock, t4, &mut r);
+        collide(model, state, ws, tools, feedback, clock, t4, &mut r);
         for c in 0..3 {
             r.feedback.force[c] += held.force[c];
             r.feedback.torque[c] += held.torque[c];
+        }
+        if let Some(i) = tools.iter().position(Option::is_some) {
+            feedback[i] = r.feedback;
         }
         return r;
     }
@@ -123,7 +152,7 @@ pub fn step(
     };
     let t4 = clock.now_ns();
     r.ns.update = t4 - t3;
-    collide(model, state, ws, tool, clock, t4, &mut r);
+    collide(model, state, ws, tools, feedback, clock, t4, &mut r);
     r
 }
 
@@ -183,25 +212,38 @@ fn pooled_phases(
     r.ns.summation += t2 - t1;
 }
 
-/// Phase (e), timed into `r` from `t4`, the clock's last reading.
+/// Phase (e), timed into `r` from `t4`, the clock's last reading: each
+/// tool present in id order, its reaction into `feedback` at its id; the
+/// report's the first present tool's.
+#[allow(clippy::too_many_arguments)]
 fn collide(
     model: &Model,
     state: &mut State,
     ws: &mut Workspace,
-    tool: Option<&Tool>,
+    tools: &[Option<Tool>],
+    feedback: &mut [Feedback],
     clock: &mut impl PhaseClock,
     t4: u64,
     r: &mut StepReport,
 ) {
-    if let Some(tool) = tool {
+    let mut first = true;
+    for (i, tool) in tools.iter().enumerate() {
+        let Some(tool) = tool else {
+            feedback[i] = Feedback::default();
+            continue;
+        };
         let pool = ws.pool.clone();
         let (fb, tested) = if pool.threads() > 1 {
             pooled::collision(&pool, model, state, ws, tool)
         } else {
             kernels::collision_checked(model, state, tool)
         };
-        r.feedback = fb;
-        r.work.collision = tested as u64;
+        feedback[i] = fb;
+        if first {
+            r.feedback = fb;
+            first = false;
+        }
+        r.work.collision += tested as u64;
     }
     r.ns.collision = clock.now_ns() - t4;
 }

@@ -8,6 +8,11 @@
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
+/// Tools a scene may have at once (ids `0..TOOL_CAPACITY`): every
+/// per-tool buffer of the step, the grasp, the cutter and the loop is
+/// reserved for them when made.
+pub const TOOL_CAPACITY: usize = 4;
+
 /// What the tool does besides pushing tissue out of itself.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum ToolMode {

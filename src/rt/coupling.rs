@@ -257,12 +257,12 @@ impl Coupling {
 }
 
 impl Sim {
-    /// The tool's position this tick: the proxy's when the scene couples
-    /// the device to one, else the device's own.
-    pub(super) fn couple(&mut self, device: [f32; 3]) -> [f32; 3] {
+    /// Tool `id`'s position this tick: the proxy's when the scene couples
+    /// its device to one, else the device's own.
+    pub(super) fn couple(&mut self, id: usize, device: [f32; 3]) -> [f32; 3] {
         let dt = self.params.period_ns() as f64 * 1e-9;
         let max_step = self.params.max_tool_speed * dt * self.params.time_scale;
-        match &mut self.coupling {
+        match &mut self.tools[id].coupling {
             Some(c) => c
                 .advance(device.map(f64::from), dt, max_step)
                 .map(|x| x as f32),
@@ -270,12 +270,12 @@ impl Sim {
         }
     }
 
-    /// The feedback the device gets for a tick whose tissue pushed the
-    /// tool with `tissue`: the coupling's force when the scene has one.
-    /// A tick without a tool gives none.
-    pub(super) fn device_feedback(&mut self, tissue: Feedback, tool: bool) -> Feedback {
+    /// The feedback tool `id`'s device gets for a tick whose tissue pushed
+    /// the tool with `tissue`: the coupling's force when the scene has
+    /// one. A tick without the tool gives none.
+    pub(super) fn device_feedback(&mut self, id: usize, tissue: Feedback, tool: bool) -> Feedback {
         let dt = self.params.period_ns() as f64 * 1e-9;
-        match &mut self.coupling {
+        match &mut self.tools[id].coupling {
             Some(c) if tool => Feedback {
                 force: c.feel(&tissue, dt),
                 ..tissue

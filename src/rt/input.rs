@@ -15,16 +15,41 @@ pub enum Command {
     /// Put the tissue back to rest (displacements, velocities, rotations);
     /// cuts and the refined elements stay.
     Reset,
-    /// What the tool does; `None` takes it away.
+    /// What tool 0 does; `None` takes it away.
     Tool(Option<ToolMode>),
+    /// What the tool with id `.0` (1 and up; tool 0's is [`Command::Tool`])
+    /// does; `None` takes it away. Refused (counted) for an id the scene
+    /// lacks.
+    ToolOf(u8, Option<ToolMode>),
     /// End the run (the report is still written).
     Stop,
 }
 
 impl Command {
-    /// The command's name in recordings and messages.
+    /// The command setting tool `tool`'s mode to `mode`: [`Command::Tool`]
+    /// for tool 0, [`Command::ToolOf`] for the others.
+    pub fn tool_mode(tool: u8, mode: Option<ToolMode>) -> Command {
+        match tool {
+            0 => Command::Tool(mode),
+            t => Command::ToolOf(t, mode),
+        }
+    }
+
+    /// The command's name in recordings and messages (tool `k`'s modes,
+    /// `k` from 1: `tool<k>-off`, `tool<k>-push`, …).
     pub fn name(&self) -> &'static str {
         match self {
+            Command::ToolOf(t, m) => {
+                let mode = match m {
+                    None => 0,
+                    Some(ToolMode::Push) => 1,
+                    Some(ToolMode::Blade) => 2,
+                    Some(ToolMode::Grasp) => 3,
+                };
+                TOOL_OF_NAMES
+                    .get(*t as usize)
+                    .map_or("tool?-unknown", |n| n[mode])
+            }
             Command::Pause => "pause",
             Command::Resume => "resume",
             Command::Reset => "reset",
@@ -47,14 +72,41 @@ impl Command {
             "tool-blade" => Command::Tool(Some(ToolMode::Blade)),
             "tool-grasp" => Command::Tool(Some(ToolMode::Grasp)),
             "stop" => Command::Stop,
-            _ => return None,
+            _ => {
+                let (t, names) = TOOL_OF_NAMES
+                    .iter()
+                    .enumerate()
+                    .skip(1)
+                    .find(|(_, n)| n.contains(&name))?;
+                let k = names.iter().position(|n| *n == name)?;
+                let mode = [
+                    None,
+                    Some(ToolMode::Push),
+                    Some(ToolMode::Blade),
+                    Some(ToolMode::Grasp),
+                ][k];
+                Command::ToolOf(t as u8, mode)
+            }
         })
     }
 }
 
+/// The names of [`Command::ToolOf`] by tool id (row 0 is unused: tool 0's
+/// commands are [`Command::Tool`]'s), then off, push, blade, grasp.
+const TOOL_OF_NAMES: [[&str; 4]; crate::model::TOOL_CAPACITY] = [
+    ["tool-off", "tool-push", "tool-blade", "tool-grasp"],
+    ["tool1-off", "tool1-push", "tool1-blade", "tool1-grasp"],
+    ["tool2-off", "tool2-push", "tool2-blade", "tool2-grasp"],
+    ["tool3-off", "tool3-push", "tool3-blade", "tool3-grasp"],
+];
+
 /// A tool pose, metres in the grid's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
+    /// Which tool it moves (its index in the scene's `tools`; 0 for the
+    /// one `tool`). A pose for an id the scene lacks is refused and counted
+    /// (`unknown_tool_poses`).
+    pub tool: u8,
     /// Sequence number from its source.
     pub seq: u64,
     pub position: [f32; 3],
@@ -67,10 +119,16 @@ pub struct Pose {
 pub const UNIT_TOLERANCE: f32 = 1e-3;
 
 impl Pose {
-    /// A pose numbered `seq` at `pose`.
+    /// A pose of tool 0 numbered `seq` at `pose`.
     pub fn at(seq: u64, pose: &nalgebra::Isometry3<f32>) -> Self {
+        Self::of_tool(0, seq, pose)
+    }
+
+    /// A pose of the tool with id `tool`, numbered `seq`, at `pose`.
+    pub fn of_tool(tool: u8, seq: u64, pose: &nalgebra::Isometry3<f32>) -> Self {
         let (position, orientation) = crate::model::pose_parts(pose);
         Self {
+            tool,
             seq,
             position,
             orientation,
@@ -131,7 +189,8 @@ impl Inputs {
     }
 
     /// The newest waiting pose (older ones are consumed and dropped), and
-    /// how many were waiting. Never waits, allocates nothing.
+    /// how many were waiting, whatever their tool. Never waits, allocates
+    /// nothing.
     pub fn latest_pose(&self) -> (Option<Pose>, u32) {
         let mut last = None;
         let mut n = 0;
@@ -140,6 +199,21 @@ impl Inputs {
             n += 1;
         }
         (last, n)
+    }
+
+    /// The newest waiting pose of each tool into `latest` at its id (older
+    /// ones are consumed and dropped; an id with none is left as it is);
+    /// returns how many waiting poses named an id at or past
+    /// `latest.len()`. Never waits, allocates nothing.
+    pub fn latest_poses(&self, latest: &mut [Option<Pose>]) -> u32 {
+        let mut unknown = 0;
+        while let Ok(p) = self.poses.try_recv() {
+            match latest.get_mut(p.tool as usize) {
+                Some(slot) => *slot = Some(p),
+                None => unknown += 1,
+            }
+        }
+        unknown
     }
 }
 

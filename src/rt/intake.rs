@@ -1,6 +1,6 @@
 //! What a tick takes in before it plans: commands (pause, resume, reset,
-//! the tool's mode, stop) and the latest pose, kept unless it is bad or a
-//! jump, and the tool parked when poses stop coming.
+//! a tool's mode, stop) and each tool's latest pose, kept unless it is
+//! bad or a jump, and a tool parked when its poses stop coming.
 
 use std::sync::atomic::Ordering::Relaxed;
 
@@ -11,8 +11,9 @@ use crate::cut::ToolMode;
 use crate::model::Tool;
 
 impl Sim {
-    /// Takes the commands and the latest pose that arrived for the tick
-    /// starting at `start`. False when a stop command has arrived.
+    /// Takes the commands and the latest pose of each tool that arrived
+    /// for the tick starting at `start`. False when a stop command has
+    /// arrived.
     pub(super) fn take_inputs(&mut self, start: u64) -> bool {
         while let Some(c) = self.inputs.next_command() {
             self.send(Event::Command(self.tick, c));
@@ -21,18 +22,27 @@ impl Sim {
         if self.stopped {
             return false;
         }
-        let (pose, _) = self.inputs.latest_pose();
-        if let Some(p) = pose {
-            self.take_pose(p, start);
+        let n = self.tools.len();
+        self.latest = [None; crate::model::TOOL_CAPACITY];
+        let unknown = self.inputs.latest_poses(&mut self.latest[..n]);
+        if unknown > 0 {
+            self.totals.poses += unknown as u64;
+            self.totals.unknown_tool_poses += unknown as u64;
         }
-        let timeout = self.params.pose_timeout_ns;
-        if self.pose.is_some() && !self.parked && timeout > 0 && start - self.pose_at > timeout {
-            self.parked = true;
-            self.totals.parked += 1;
-            self.progress.parked.store(self.totals.parked, Relaxed);
-        }
-        if let (Some((device, _)), false) = (self.pose, self.parked) {
-            self.couple(device);
+        for i in 0..n {
+            if let Some(p) = self.latest[i] {
+                self.take_pose(i, p, start);
+            }
+            let timeout = self.params.pose_timeout_ns;
+            let t = &mut self.tools[i];
+            if t.pose.is_some() && !t.parked && timeout > 0 && start - t.pose_at > timeout {
+                t.parked = true;
+                self.totals.parked += 1;
+                self.progress.parked.store(self.totals.parked, Relaxed);
+            }
+            if let (Some((device, _)), false) = (t.pose, t.parked) {
+                self.couple(i, device);
+            }
         }
         true
     }
@@ -43,20 +53,27 @@ impl Sim {
             Command::Pause => self.paused = true,
             Command::Resume => self.paused = false,
             Command::Reset => self.tissue.state.reset(),
-            // A blade cuts along a capsule's axis: a sphere would cut
-            // nothing, so the mode stays as it was.
-            Command::Tool(Some(ToolMode::Blade)) if !self.shape.has_edge() => {
-                self.totals.refused_commands += 1
-            }
-            Command::Tool(m) => self.mode = m,
+            Command::Tool(m) => self.set_mode(0, m),
+            Command::ToolOf(t, m) => self.set_mode(t as usize, m),
             Command::Stop => self.stopped = true,
         }
     }
 
-    /// A pose that arrived at the tick starting at `now`: kept unless it
-    /// is not finite, not a unit rotation, or further from the last one
-    /// than the tool's top speed allows since then.
-    pub(super) fn take_pose(&mut self, p: Pose, now: u64) {
+    /// Tool `id`'s mode, unless the scene lacks the tool or a blade was
+    /// asked of a tool without an edge: a blade cuts along a capsule's
+    /// axis, a sphere would cut nothing, so the mode stays as it was.
+    /// Refusals are counted.
+    fn set_mode(&mut self, id: usize, m: Option<ToolMode>) {
+        match self.tools.get_mut(id) {
+            Some(t) if m != Some(ToolMode::Blade) || t.shape.has_edge() => t.mode = m,
+            _ => self.totals.refused_commands += 1,
+        }
+    }
+
+    /// A pose of tool `id` that arrived at the tick starting at `now`:
+    /// kept unless it is not finite, not a unit rotation, or further from
+    /// that tool's last one than the tool's top speed allows since then.
+    pub(super) fn take_pose(&mut self, id: usize, p: Pose, now: u64) {
         self.totals.poses += 1;
         if !Pose::is_valid(&p.position, &p.orientation) {
             self.totals.rejected_poses += 1;
@@ -65,11 +82,13 @@ impl Sim {
                 .store(self.totals.rejected_poses, Relaxed);
             return;
         }
-        if let Some((last, _)) = self.pose
-            && !self.parked
+        let period = self.params.period_ns();
+        let t = &mut self.tools[id];
+        if let Some((last, _)) = t.pose
+            && !t.parked
         {
             let d2: f32 = (0..3).map(|k| (p.position[k] - last[k]).powi(2)).sum();
-            let dt = (now - self.pose_at).max(self.params.period_ns()) as f64 * 1e-9;
+            let dt = (now - t.pose_at).max(period) as f64 * 1e-9;
             let reach = self.params.max_tool_speed * dt * self.params.time_scale;
             if d2 as f64 > reach * reach {
                 self.totals.too_fast_poses += 1;
@@ -79,33 +98,35 @@ impl Sim {
                 return;
             }
         }
-        self.pose = Some((p.position, p.orientation));
-        self.pose_at = now;
-        if self.parked
-            && let Some(c) = &mut self.coupling
+        t.pose = Some((p.position, p.orientation));
+        t.pose_at = now;
+        if t.parked
+            && let Some(c) = &mut t.coupling
         {
             c.unpark();
         }
-        self.parked = false;
+        t.parked = false;
     }
 
-    /// The tool as it takes part in the tick: at the coupling's proxy
-    /// when the scene has one (`coupling.rs`), else at the device's pose.
-    pub(super) fn tool(&self) -> Option<(Tool, ToolMode)> {
-        if self.parked {
+    /// Tool `id` as it takes part in the tick: at the coupling's proxy
+    /// when it has one (`coupling.rs`), else at the device's pose; `None`
+    /// when it is parked, off, or has had no pose.
+    pub(super) fn tool_of(&self, id: usize) -> Option<(Tool, ToolMode)> {
+        let t = self.tools.get(id)?;
+        if t.parked {
             return None;
         }
-        let (mut position, orientation) = self.pose?;
-        if let Some(p) = self.coupling.as_ref().and_then(|c| c.proxy()) {
+        let (mut position, orientation) = t.pose?;
+        if let Some(p) = t.coupling.as_ref().and_then(|c| c.proxy()) {
             position = p.map(|x| x as f32);
         }
         Some((
             Tool {
-                shape: self.shape,
+                shape: t.shape,
                 position,
                 orientation,
             },
-            self.mode?,
+            t.mode?,
         ))
     }
 }

@@ -86,7 +86,8 @@ pub use input::{
 pub use params::{Costs, RtParams};
 pub use report::{InvariantsReport, Report, Scheduling};
 pub use run::{FIFO_PRIORITY, RunOptions, apply_scheduling, cpu_count, pin_to_cpus, replay, run};
-pub use setup::{Script, SimScene};
+pub use crate::model::TOOL_CAPACITY;
+pub use setup::{Script, SimScene, ToolSpec};
 pub use sim::{RING_TICKS, Sim, SimOptions};
 pub use totals::Progress;
 
@@ -97,15 +98,20 @@ pub struct TickOut<'a> {
     pub record: &'a stats::TickRecord,
     /// The previous tick's record, complete.
     pub previous: Option<&'a stats::TickRecord>,
-    /// What the device gets: the tissue's reaction on the tool, or with
-    /// a coupling (`tool.coupling`) the coupling's force, its torque the
-    /// tissue's.
+    /// What tool 0's device gets: the tissue's reaction on the tool, or
+    /// with a coupling (`tool.coupling`) the coupling's force, its torque
+    /// the tissue's.
     pub feedback: &'a crate::model::Feedback,
     pub model: &'a crate::model::Model,
     pub state: &'a crate::model::State,
     pub topology: &'a crate::tissue::Topology,
-    /// The tool as it took part in the tick, and its mode.
+    /// Tool 0 as it took part in the tick, and its mode.
     pub tool: Option<(crate::model::Tool, crate::cut::ToolMode)>,
+    /// Every tool of the scene by id (tool 0 first), as it took part in
+    /// the tick (`None`: it took none: off, parked or without a pose yet).
+    pub tools: &'a [Option<(crate::model::Tool, crate::cut::ToolMode)>],
+    /// What each tool's device gets, by id (`feedback` is the first).
+    pub feedbacks: &'a [crate::model::Feedback],
 }
 
 /// Where a tick's inputs come from and its results go, besides the

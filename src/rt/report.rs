@@ -119,14 +119,17 @@ pub struct Report {
     pub max_queue: u32,
     pub capacity_events: u64,
     /// Poses taken; rejected as non-finite or not of unit rotation;
-    /// rejected as jumps faster than `max_tool_speed`; and times the tool
-    /// was parked for want of poses (`pose_timeout_ms`).
+    /// rejected as jumps faster than `max_tool_speed`; and times a tool
+    /// was parked for want of poses (`pose_timeout_ms`); all tools'.
     pub poses: u64,
     pub rejected_poses: u64,
     pub too_fast_poses: u64,
+    /// Poses refused for naming a tool id the scene lacks.
+    pub unknown_tool_poses: u64,
     pub parked: u64,
     pub commands: u64,
-    /// Commands refused: a blade for a tool with no edge (a sphere).
+    /// Commands refused: a blade for a tool with no edge (a sphere), or a
+    /// mode for a tool id the scene lacks.
     pub refused_commands: u64,
     /// Events the recorder could not take (a recording with any is not
     /// replayable).
@@ -223,6 +226,7 @@ impl Sim {
             poses: t.poses,
             rejected_poses: t.rejected_poses,
             too_fast_poses: t.too_fast_poses,
+            unknown_tool_poses: t.unknown_tool_poses,
             parked: t.parked,
             commands: t.commands,
             refused_commands: t.refused_commands,

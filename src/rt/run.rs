@@ -313,6 +313,7 @@ fn feed(
         let now = crate::model::PhaseClock::now_ns(&mut clock);
         let (p, q) = crate::model::pose_parts(&traj.pose_at(now as f64 * 1e-9 * time_scale));
         c.pose(Pose {
+            tool: 0,
             seq,
             position: p,
             orientation: q,

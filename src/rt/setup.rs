@@ -7,7 +7,7 @@ use crate::layout::{Anchor, BuildOptions};
 use crate::model::{Material, Params, ToolShape};
 use crate::volume::VoxelGrid;
 
-use super::{RtParams, ToolShapeError};
+use super::{CouplingParams, RtParams, ToolShapeError};
 
 /// A checked scene's parts, borrowed, as [`super::Sim::new`] builds a
 /// loop from them (`&config::Scene` converts into one).
@@ -25,8 +25,14 @@ pub struct SimScene<'a> {
     pub anchors: &'a [Anchor],
     /// Step parameters of the elastic model.
     pub params: Params,
-    /// The rigid tool's shape, metres.
+    /// Tool 0's shape, metres.
     pub tool: ToolShape,
+    /// What tool 0 does at the start (a trajectory's mode overrides it).
+    pub tool_mode: ToolMode,
+    /// The tools with ids 1, 2, … (empty: tool 0 alone), at most
+    /// [`crate::model::TOOL_CAPACITY`]` − 1`. Tool 0's coupling is
+    /// `realtime.coupling`.
+    pub more_tools: Vec<ToolSpec>,
     /// Cutting and reconstruction tunables.
     pub cut: CutParams,
     /// The loop's tunables and the virtual clock's costs.
@@ -44,4 +50,18 @@ pub trait Script: Send + Sync + std::fmt::Debug {
     /// The shape the tool runs with, given the scene's; an error when the
     /// mode cannot work with it (a blade needs an edge).
     fn tool_shape(&self, scene_tool: ToolShape) -> Result<ToolShape, ToolShapeError>;
+}
+
+/// A tool besides tool 0, as the loop runs it: its shape, what it does at
+/// the start, and its coupling to its device.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToolSpec {
+    /// Metres.
+    pub shape: ToolShape,
+    /// What it does at the start (a blade needs a capsule: `config`
+    /// refuses a sphere).
+    pub mode: ToolMode,
+    /// Its device's virtual coupling (`None`: the tool is at its device's
+    /// pose).
+    pub coupling: Option<CouplingParams>,
 }

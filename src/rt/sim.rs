@@ -17,7 +17,9 @@ use super::totals::{Progress, Totals};
 use super::{ClockKind, RtParams};
 use crate::cut::{Budget, CutReport, Cutter, Pipeline, ToolMode};
 use crate::layout;
-use crate::model::{LANES, Model, PhaseClock, Phases, Pool, StepReport, ToolShape};
+use crate::model::{
+    Feedback, LANES, Model, PhaseClock, Phases, Pool, StepReport, TOOL_CAPACITY, Tool, ToolShape,
+};
 use crate::tissue::Tissue;
 
 /// Ticks of stats the ring keeps by default (a minute at 1 kHz).
@@ -50,16 +52,16 @@ pub struct Sim {
     pub(crate) params: RtParams,
     /// The scene's reconstruction budget: the most the planner may give.
     pub(super) cut_cap: Budget,
-    pub(crate) shape: ToolShape,
-    pub(super) mode: Option<ToolMode>,
-    pub(super) pose: Option<([f32; 3], [f32; 4])>,
-    /// When the pose was taken (run clock), and whether the tool is
-    /// parked for want of newer ones.
-    pub(super) pose_at: u64,
-    pub(super) parked: bool,
-    /// The device's coupling to the tool (`tool.coupling`), when the
-    /// scene has one.
-    pub(crate) coupling: Option<super::coupling::Coupling>,
+    /// The scene's tools by id (tool 0 first), each with its own pose,
+    /// parking, jump filter, coupling and mode; as many as the scene
+    /// has, made at start-up.
+    pub(crate) tools: Vec<ToolState>,
+    /// Per tool id, this tick's newest pose (the intake's scratch).
+    pub(super) latest: [Option<Pose>; TOOL_CAPACITY],
+    /// Per tool id, the tissue's reaction this tick and what its device
+    /// gets.
+    pub(super) feedback: [Feedback; TOOL_CAPACITY],
+    pub(super) device: [Feedback; TOOL_CAPACITY],
     pub(super) paused: bool,
     pub(super) stopped: bool,
     pub(crate) planner: Planner,
@@ -113,7 +115,16 @@ impl Sim {
             Some(t) => t.tool_shape(scene.tool)?,
             None => scene.tool,
         };
-        let mode = Some(traj.as_ref().map_or(ToolMode::Push, |t| t.mode()));
+        let mode = traj.as_ref().map_or(scene.tool_mode, |t| t.mode());
+        assert!(
+            scene.more_tools.len() < TOOL_CAPACITY,
+            "at most {TOOL_CAPACITY} tools (config checks it)"
+        );
+        let mut tools = Vec::with_capacity(1 + scene.more_tools.len());
+        tools.push(ToolState::new(shape, mode, params.coupling));
+        for t in &scene.more_tools {
+            tools.push(ToolState::new(t.shape, t.mode, t.coupling));
+        }
         let clock = RunClock::new(opts.clock);
         let script = if clock.is_virtual() { traj } else { None };
         let mut planner = Planner::new(
@@ -132,12 +143,10 @@ impl Sim {
             tissue,
             pipeline,
             cut_cap: scene.cut.budget,
-            shape,
-            mode,
-            pose: None,
-            pose_at: 0,
-            parked: false,
-            coupling: params.coupling.map(super::coupling::Coupling::new),
+            tools,
+            latest: [None; TOOL_CAPACITY],
+            feedback: [Feedback::default(); TOOL_CAPACITY],
+            device: [Feedback::default(); TOOL_CAPACITY],
             paused: false,
             stopped: false,
             planner,
@@ -183,14 +192,56 @@ impl Sim {
         self.clock = RunClock::new(kind);
     }
 
-    /// The tool's shape.
+    /// Tool 0's shape.
     pub fn shape(&self) -> ToolShape {
-        self.shape
+        self.tools[0].shape
     }
 
-    /// Changes the tool's shape (a replay takes the recorded one).
+    /// Changes tool 0's shape (a replay takes the recorded one).
     pub fn set_shape(&mut self, shape: ToolShape) {
-        self.shape = shape;
+        self.tools[0].shape = shape;
+    }
+
+    /// How many tools the scene has (ids `0..tool_count()`).
+    pub fn tool_count(&self) -> usize {
+        self.tools.len()
+    }
+
+    /// Tool `id`'s shape (`None`: no such tool).
+    pub fn tool_shape(&self, id: usize) -> Option<ToolShape> {
+        self.tools.get(id).map(|t| t.shape)
+    }
+
+    /// Changes tool `id`'s shape (a replay takes the recorded one); false
+    /// when the scene has no such tool.
+    pub fn set_tool_shape(&mut self, id: usize, shape: ToolShape) -> bool {
+        match self.tools.get_mut(id) {
+            Some(t) => {
+                t.shape = shape;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// What tool `id` does now (`None`: it is off, or no such tool).
+    pub fn tool_mode(&self, id: usize) -> Option<ToolMode> {
+        self.tools.get(id).and_then(|t| t.mode)
+    }
+
+    /// Tool `id`'s grasp (what it holds while in `Grasp` mode).
+    pub fn grasp(&self, id: usize) -> Option<&crate::model::Grasp> {
+        self.pipeline.grasps.get(id).filter(|_| id < self.tools.len())
+    }
+
+    /// Tool 0's coupling to its device, when the scene has one.
+    pub fn coupling(&self) -> Option<&super::Coupling> {
+        self.tools[0].coupling.as_ref()
+    }
+
+    /// Tool `id`'s coupling to its device, when it has one.
+    pub fn tool_coupling(&self, id: usize) -> Option<&super::Coupling> {
+        self.tools.get(id).and_then(|t| t.coupling.as_ref())
     }
 
     /// True on the virtual clock.
@@ -279,13 +330,17 @@ impl Sim {
             0
         } else {
             let left = budget - (self.clock.now_ns() - start) as f64;
-            let pending =
-                self.pipeline.cutter.queue_len() > 0 || self.mode == Some(ToolMode::Blade);
+            let blade = self
+                .tools
+                .iter()
+                .any(|t| t.mode == Some(ToolMode::Blade) && t.pose.is_some());
+            let posed = self.tools.iter().any(|t| t.pose.is_some());
+            let pending = (self.pipeline.cutter.queue_len() > 0 && posed) || blade;
             self.planner.substeps(
                 left,
                 budget,
                 self.params.reconstruction_share,
-                pending && self.pose.is_some(),
+                pending,
                 self.substeps,
                 (self.params.min_substeps, self.params.max_substeps),
             )
@@ -311,16 +366,25 @@ impl Sim {
             self.apply(c);
         }
         self.paused = t.paused;
-        match t.tool {
-            Some((m, p, q)) => {
-                self.mode = Some(m);
-                self.pose = Some((p, q));
-                // The recorded tool is already where the coupling put it.
-                if let Some(c) = &mut self.coupling {
-                    c.forget();
+        let n = self.tools.len();
+        for (i, tool) in self.tools.iter_mut().enumerate() {
+            let recorded = match i {
+                0 => t.tool,
+                i if i < n => t.more_tools[i - 1],
+                _ => None,
+            };
+            match recorded {
+                Some((m, p, q)) => {
+                    tool.mode = Some(m);
+                    tool.pose = Some((p, q));
+                    tool.parked = false;
+                    // The recorded tool is already where the coupling put it.
+                    if let Some(c) = &mut tool.coupling {
+                        c.forget();
+                    }
                 }
+                None => tool.mode = None,
             }
-            None => self.mode = None,
         }
         self.clock.charge(self.params.costs.tick_ns as u64);
         self.execute(start, woke, t.substeps, Some((t.faces, t.ops)), &mut ())
@@ -337,7 +401,11 @@ impl Sim {
         exact: Option<(u32, u32)>,
         outlet: &mut (impl super::Outlet + ?Sized),
     ) -> TickRecord {
-        let tool = self.tool();
+        let n = self.tools.len();
+        let mut tools = [None; TOOL_CAPACITY];
+        for (i, t) in tools[..n].iter_mut().enumerate() {
+            *t = self.tool_of(i);
+        }
         self.retime(steps);
         self.plan_iterations(start, steps);
         let t_in = self.clock.now_ns();
@@ -351,16 +419,17 @@ impl Sim {
             tb: 0,
             planned: 0,
         };
-        let (r, c) = self.pipeline.tick(
+        let (r, c) = self.pipeline.tick_tools(
             &mut self.tissue,
-            tool.as_ref().map(|(t, m)| (t, *m)),
+            &tools[..n],
+            &mut self.feedback[..n],
             steps,
             &mut plan,
             &mut self.clock,
         );
         let planned = plan.planned;
         let at = (start, woke, t_in);
-        self.publish(at, steps, tool, (&r, &c, planned), outlet)
+        self.publish(at, steps, &tools[..n], (&r, &c, planned), outlet)
     }
 
     /// In [`Mode::Implicit`](crate::model::Mode::Implicit), sets the
@@ -403,12 +472,16 @@ impl Sim {
         &mut self,
         (start, woke, t_in): (u64, u64, u64),
         steps: u32,
-        tool: Option<(crate::model::Tool, ToolMode)>,
+        tools: &[Option<(Tool, ToolMode)>],
         (r, c, planned): (&StepReport, &CutReport, u32),
         outlet: &mut (impl super::Outlet + ?Sized),
     ) -> TickRecord {
-        let (ns, feedback) = (r.ns, r.feedback);
-        let device = self.device_feedback(feedback, tool.is_some());
+        let ns = r.ns;
+        // The record's and the single-tool wire's feedback is tool 0's.
+        let (tool, feedback) = (tools[0], self.feedback[0]);
+        for (i, t) in tools.iter().enumerate() {
+            self.device[i] = self.device_feedback(i, self.feedback[i], t.is_some());
+        }
         // Publish: the record into the ring, the inputs to the recorder.
         let tp = self.clock.now_ns();
         let mut rec = TickRecord {
@@ -439,22 +512,30 @@ impl Sim {
             iterations: r.residual.iterations,
             ..TickRecord::default()
         };
+        let recorded = |t: &Option<(Tool, ToolMode)>| t.map(|(t, m)| (m, t.position, t.orientation));
+        let mut more_tools = [None; TOOL_CAPACITY - 1];
+        for (m, t) in more_tools.iter_mut().zip(&tools[1..]) {
+            *m = recorded(t);
+        }
         self.send(Event::Tick(TickInput {
             tick: self.tick,
             substeps: steps,
             faces: c.released,
             ops: c.ops,
             paused: self.paused,
-            tool: tool.map(|(t, m)| (m, t.position, t.orientation)),
+            tool: recorded(&tool),
+            more_tools,
         }));
         outlet.publish(&super::TickOut {
             record: &rec,
             previous: self.ring.last(),
-            feedback: &device,
+            feedback: &self.device[0],
             model: &self.tissue.model,
             state: &self.tissue.state,
             topology: &self.tissue.topology,
             tool,
+            tools,
+            feedbacks: &self.device[..tools.len()],
         });
         self.ring.push(rec);
         self.clock.charge(self.params.costs.publish_ns as u64);
@@ -507,6 +588,40 @@ impl Sim {
                 state_hash: self.state_hash(),
                 dropped: self.totals.record_dropped,
             });
+        }
+    }
+}
+
+/// One tool of the loop: its shape and mode, its device's latest pose,
+/// whether it is parked, and its coupling. Made at start-up; a tick only
+/// changes its numbers.
+#[derive(Debug, Clone)]
+pub(crate) struct ToolState {
+    pub(crate) shape: ToolShape,
+    pub(super) mode: Option<ToolMode>,
+    pub(super) pose: Option<([f32; 3], [f32; 4])>,
+    /// When the pose was taken (run clock), and whether the tool is
+    /// parked for want of newer ones.
+    pub(super) pose_at: u64,
+    pub(super) parked: bool,
+    /// The device's coupling to the tool (`tool.coupling`), when the
+    /// scene has one.
+    pub(crate) coupling: Option<super::coupling::Coupling>,
+}
+
+impl ToolState {
+    fn new(
+        shape: ToolShape,
+        mode: ToolMode,
+        coupling: Option<super::CouplingParams>,
+    ) -> ToolState {
+        ToolState {
+            shape,
+            mode: Some(mode),
+            pose: None,
+            pose_at: 0,
+            parked: false,
+            coupling: coupling.map(super::coupling::Coupling::new),
         }
     }
 }

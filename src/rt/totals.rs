@@ -43,9 +43,12 @@ pub(crate) struct Totals {
     pub poses: u64,
     pub rejected_poses: u64,
     pub too_fast_poses: u64,
+    /// Poses refused for naming a tool id the scene lacks.
+    pub unknown_tool_poses: u64,
     pub parked: u64,
     pub commands: u64,
-    /// Commands refused: a blade for a tool with no edge (a sphere).
+    /// Commands refused: a blade for a tool with no edge (a sphere), or a
+    /// mode for a tool id the scene lacks.
     pub refused_commands: u64,
     pub record_dropped: u64,
     pub max_queue: u32,

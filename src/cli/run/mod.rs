@@ -329,7 +329,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 None
             },
             outlet: ipc_on.then(|| {
-                grm::ipc::outlet_in_frame(
+                grm::ipc::outlet_in_frames(
                     grm::ipc::IpcOptions {
                         prefix: args
                             .ipc_prefix
@@ -339,7 +339,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                         snapshot_every: args.snapshot_every,
                         topology_chunk: args.topology_chunk,
                     },
-                    scene.device_frame,
+                    &scene.device_frames(),
                 )
             }),
         },

@@ -13,7 +13,10 @@ mod model;
 mod realtime;
 pub(super) mod shapes;
 
-use super::Scene;
+use super::raw::ToolFile;
+use super::trajectory::ToolModeFile;
+use super::{Scene, SceneTool};
+use crate::cut::ToolMode;
 use super::check::{Ctx, P};
 use super::error::ConfigError;
 use super::mesh::Solid;
@@ -142,16 +145,48 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
     }
 
     let params = model::model_params(ctx, &root.k("model"), &f.model)?;
-    let tool = model::tool_shape(ctx, &root.k("tool").k("shape"), &f.tool, voxel_size, scale)?;
-    let device_frame = device::device_frame(
-        ctx,
-        &root.k("tool").k("device_frame"),
-        f.tool.device_frame.as_ref(),
-    )?;
+    let default_tool = [ToolFile::default()];
+    let (files, list): (&[ToolFile], bool) = match (&f.tool, &f.tools) {
+        (Some(_), Some(_)) => {
+            return Err(ctx.invalid(
+                &root.k("tools"),
+                "give one of `tool` (one tool, id 0) and `tools` (a list, ids 0, 1, …), \
+                 not both",
+            ));
+        }
+        (Some(t), None) => (std::slice::from_ref(t), false),
+        (None, Some(ts)) => (ts.as_slice(), true),
+        (None, None) => (&default_tool, false),
+    };
+    if files.is_empty() {
+        return Err(ctx.invalid(
+            &root.k("tools"),
+            "`tools` lists no tool: give at least one, or use `tool`",
+        ));
+    }
+    if files.len() > crate::model::TOOL_CAPACITY {
+        return Err(ctx.invalid(
+            &root.k("tools"),
+            format!(
+                "`tools` lists {} tools; the loop has room for {} (model::TOOL_CAPACITY)",
+                files.len(),
+                crate::model::TOOL_CAPACITY
+            ),
+        ));
+    }
+    let mut tools = Vec::with_capacity(files.len());
+    for (i, t) in files.iter().enumerate() {
+        let p = if list {
+            root.k("tools").i(i)
+        } else {
+            root.k("tool")
+        };
+        tools.push(tool(ctx, &p, t, voxel_size, scale)?);
+    }
+    let (first, more) = tools.split_first().expect("at least one tool");
     let cut = cutting::cut_params(ctx, &root.k("cutting"), &f.cutting)?;
     let mut realtime = realtime::rt_params(ctx, &root.k("realtime"), &f.realtime, params.timestep)?;
-    realtime.coupling =
-        device::coupling(ctx, &root.k("tool").k("coupling"), f.tool.coupling.as_ref())?;
+    realtime.coupling = first.spec.coupling;
 
     Ok(Scene {
         name,
@@ -164,9 +199,44 @@ pub(super) fn resolve(ctx: &Ctx, f: SceneFile) -> Result<Scene, ConfigError> {
         max_level,
         capacity,
         params,
-        tool,
-        device_frame,
+        tool: first.spec.shape,
+        tool_mode: first.spec.mode,
+        device_frame: first.device_frame,
+        more_tools: more.to_vec(),
         cut,
         realtime,
+    })
+}
+
+/// One entry of `tools` (or the one `tool`) at `p`.
+fn tool(
+    ctx: &Ctx,
+    p: &P,
+    t: &ToolFile,
+    voxel_size: f64,
+    scale: f64,
+) -> Result<SceneTool, ConfigError> {
+    let shape = model::tool_shape(ctx, &p.k("shape"), t, voxel_size, scale)?;
+    let device_frame = device::device_frame(ctx, &p.k("device_frame"), t.device_frame.as_ref())?;
+    let coupling = device::coupling(ctx, &p.k("coupling"), t.coupling.as_ref())?;
+    let mode = match t.mode {
+        None | Some(ToolModeFile::Push) => ToolMode::Push,
+        Some(ToolModeFile::Grasp) => ToolMode::Grasp,
+        Some(ToolModeFile::Blade) if shape.has_edge() => ToolMode::Blade,
+        Some(ToolModeFile::Blade) => {
+            return Err(ctx.invalid(
+                &p.k("mode"),
+                "a `Blade` cuts along a capsule's axis: give this tool \
+                 `shape: Capsule(radius: …, half_length: …)`, or another mode",
+            ));
+        }
+    };
+    Ok(SceneTool {
+        spec: crate::rt::ToolSpec {
+            shape,
+            mode,
+            coupling,
+        },
+        device_frame,
     })
 }

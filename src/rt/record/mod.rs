@@ -59,8 +59,11 @@ pub struct TickInput {
     /// Reconstruction operations done (replay allows exactly these).
     pub ops: u32,
     pub paused: bool,
-    /// The tool's mode and pose, when there was a tool.
+    /// Tool 0's mode and pose, when it took part.
     pub tool: Option<(ToolMode, [f32; 3], [f32; 4])>,
+    /// The same for the tools with ids 1, 2, … (`None` beyond the scene's
+    /// tools).
+    pub more_tools: [Option<(ToolMode, [f32; 3], [f32; 4])>; crate::model::TOOL_CAPACITY - 1],
 }
 
 /// One line of a recording after its header.

@@ -337,5 +337,6 @@ fn tick_line(w: &[&str]) -> Result<TickInput, Fault> {
         ops: ops as u32,
         paused,
         tool,
+        more_tools: [None; crate::model::TOOL_CAPACITY - 1],
     })
 }

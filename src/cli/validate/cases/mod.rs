@@ -170,6 +170,8 @@ fn build(setup: &Setup, sc: &Scene, e: f64, voxel: bool) -> anyhow::Result<(Sim,
             ..Params::default()
         },
         tool: sc.tool,
+        tool_mode: grm::cut::ToolMode::Push,
+        more_tools: Vec::new(),
         cut: CutParams {
             tearing: false,
             ..CutParams::default()
