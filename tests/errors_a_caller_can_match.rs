@@ -114,6 +114,7 @@ fn recording(scene: &config::Scene, ticks: u64) -> (record::Recording, tempfile:
             voxel_model: false,
             gravity: scene.params.gravity,
             shape: sim.shape(),
+            more_shapes: Vec::new(),
             clock: "virtual".into(),
             rate_hz: scene.realtime.rate_hz,
             time_scale: scene.realtime.time_scale,

@@ -254,6 +254,7 @@ fn poses_from_the_channel_take_the_newest_and_reject_bad_ones() {
     run(&mut sim, 3);
     assert!(sim.stats().iter().all(|r| r.tool == 0), "no pose, no tool");
     let pose = |seq, z: f32| Pose {
+        tool: 0,
         seq,
         position: [0.016, 0.016, z],
         orientation: [1.0, 0.0, 0.0, 0.0],
@@ -315,6 +316,7 @@ fn record_run(
             voxel_model: false,
             gravity: s.params.gravity,
             shape: sim.shape(),
+            more_shapes: Vec::new(),
             clock: clock.name().into(),
             rate_hz: s.realtime.rate_hz,
             time_scale: s.realtime.time_scale,
@@ -421,6 +423,7 @@ fn jumps_are_rejected_and_a_silent_tracker_parks_the_tool() {
     let s = scene("cube-32");
     let (mut sim, c) = virtual_sim(&s, None);
     let pose = |seq, x: f32| Pose {
+        tool: 0,
         seq,
         position: [x, 0.016, 0.040],
         orientation: [1.0, 0.0, 0.0, 0.0],

@@ -19,6 +19,7 @@ fn header() -> Header {
         voxel_model: false,
         gravity: [0.0, 0.0, -9.81],
         shape: ToolShape::Sphere { radius: 0.004 },
+        more_shapes: Vec::new(),
         clock: "virtual".into(),
         rate_hz: 1000.0,
         time_scale: 1.0,
@@ -38,6 +39,7 @@ fn recorded(dir: &Path) -> PathBuf {
             ops: 0,
             paused: false,
             tool: Some((ToolMode::Push, [0.0, 0.0, 0.01], [1.0, 0.0, 0.0, 0.0])),
+            more_tools: [None; grm::rt::TOOL_CAPACITY - 1],
         })
     };
     for e in [

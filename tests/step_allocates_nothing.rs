@@ -201,6 +201,7 @@ fn loop_ticks_allocate_nothing_on_either_clock() {
         let (tx, rx) = crossbeam_channel::bounded::<record::Event>(record::EVENT_CAPACITY);
         sim.record_to(tx);
         let pose = grm::rt::Pose {
+            tool: 0,
             seq: 0,
             position: [0.016, 0.016, 0.036],
             orientation: [
@@ -323,4 +324,91 @@ fn the_tick_histogram_records_without_allocating() {
     assert_eq!(n, Counts::NONE, "recording tick times");
     assert_eq!(h.count(), 128 + 1 + 100_000);
     assert_eq!(h.max(), u64::MAX);
+}
+
+/// Two tools at once (issue 17): a ball grasping a strip's free end and
+/// pulling it, a capsule blade coming down across it, each its own
+/// tracker over shared memory; every tick's work — two poses in, two
+/// tools colliding, holding and cutting, a feedback sample per tool out —
+/// allocates nothing.
+#[test]
+fn ticks_of_two_tools_publishing_to_shared_memory_allocate_nothing() {
+    use grm::ipc::{self, msg};
+    use grm::rt::ClockKind;
+    let scene = config::parse(
+        "Scene(
+            volume: (voxel_size: 0.001, dims: (32, 8, 4),
+                     shapes: [Add(Box(min: (0, 0, 0), max: (32, 8, 4)))]),
+            material: (material: \"fat\"),
+            anchors: [Box(min: (0, 0, 0), max: (2, 8, 4))],
+            model: (gravity: (0, 0, 0)),
+            cutting: (tearing: false),
+            tools: [
+                (shape: Sphere(radius: 3), mode: Grasp),
+                (shape: Capsule(radius: 0.3, half_length: 8), mode: Blade),
+            ],
+        )",
+        Path::new("two-tools-strip.ron"),
+        None,
+    )
+    .unwrap();
+    let opts = looped::ipc_options("alloc-two", 0, 512);
+    let (mut sim, _controls) = looped::sim_on(&scene, ClockKind::Virtual);
+    let mut ports = ipc::Ports::new(&opts, &sim.tissue.model, &sim.tissue.topology).unwrap();
+    let node = ipc::node(&opts, "alloc-two-client").unwrap();
+    let s_pose = ipc::services::pose(&node, &opts.prefix).unwrap();
+    let s_fb = ipc::services::feedback(&node, &opts.prefix).unwrap();
+    let pose = s_pose.publisher_builder().create().unwrap();
+    let fb = s_fb.subscriber_builder().create().unwrap();
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let send = |i: u64| {
+        let x = 0.028 + 0.003 * (i as f32 / 200.0).min(1.0);
+        pose.send_copy(msg::Pose {
+            seq: i,
+            position: [x, 0.004, 0.002],
+            orientation: [1.0, 0.0, 0.0, 0.0],
+            tool_id: 0,
+            ..msg::Pose::default()
+        })
+        .unwrap();
+        let z = 0.009 - 0.021 * ((i as f32 - 300.0).max(0.0) / 400.0).min(1.0);
+        pose.send_copy(msg::Pose {
+            seq: i,
+            position: [0.0125, 0.004, z],
+            orientation: [h, h, 0.0, 0.0],
+            tool_id: 1,
+            ..msg::Pose::default()
+        })
+        .unwrap();
+    };
+    for i in 0..5 {
+        send(i);
+        sim.tick_with(&mut ports).unwrap();
+    }
+    let mut n = Counts::NONE;
+    let mut ids = [0u64; 2];
+    let mut blade_contacts = 0u64;
+    for i in 5..800 {
+        send(i);
+        n += counts(|| {
+            sim.tick_with(&mut ports).unwrap();
+        });
+        while let Some(s) = fb.receive().unwrap() {
+            ids[s.tool_id as usize] += 1;
+            if s.tool_id == 1 {
+                blade_contacts += s.contacts as u64;
+            }
+            assert_eq!(s.tool, 1, "both tools took part: {:?}", *s);
+        }
+    }
+    let c = ports.finish(None).unwrap();
+    let r = sim.report(grm::rt::Scheduling::default());
+    assert!(r.separations >= 32, "the blade cut the section: {r:#?}");
+    assert_eq!(r.unknown_tool_poses, 0);
+    assert!(c.poses >= 2 * 795, "{c:?}");
+    // A sample per tool per tick, each with its id (the subscriber's
+    // buffer may drop some, never mix them up).
+    assert!(ids[0] > 0 && ids[1] > 0, "{ids:?}");
+    assert!(blade_contacts > 0);
+    assert_eq!(n, Counts::NONE, "in 795 two-tool ticks");
 }

@@ -372,3 +372,67 @@ fn tool_and_tools_together_is_an_error_naming_both() {
     assert_eq!(e.path(), "tools[0].mode");
     assert!(e.to_string().contains("Capsule"), "{e}");
 }
+
+/// A two-tool run recorded (version 3: every tool's shape in the header,
+/// every tool's mode and pose on each tick's line) replays to the same
+/// state hash; a mid-run mode command for tool 1 is in it too.
+#[test]
+fn a_two_tool_run_replays_to_the_same_state() {
+    use grm::rt::{self, Command, record};
+    let scene = scene();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.rec");
+    let opts = SimOptions {
+        clock: ClockKind::Virtual,
+        ..SimOptions::default()
+    };
+    let (mut sim, controls) = Sim::new(&scene, opts.clone()).unwrap();
+    let rec = record::Recorder::start(
+        &path,
+        &record::Header {
+            scene: None,
+            scene_hash: Some(scene.content_hash()),
+            voxel_model: false,
+            gravity: scene.params.gravity,
+            shape: sim.shape(),
+            more_shapes: vec![sim.tool_shape(1).unwrap()],
+            clock: "virtual".into(),
+            rate_hz: scene.realtime.rate_hz,
+            time_scale: scene.realtime.time_scale,
+        },
+    )
+    .unwrap();
+    sim.record_to(rec.events.clone());
+    let mut hands = Hands::default();
+    for tick in 0..800 {
+        if tick == 620 {
+            // The blade becomes a pusher for a while, then cuts again.
+            controls.command(Command::tool_mode(1, Some(ToolMode::Push)));
+        }
+        if tick == 660 {
+            controls.command(Command::tool_mode(1, Some(ToolMode::Blade)));
+        }
+        sim.tick_with(&mut hands).unwrap();
+    }
+    assert_eq!(hands.tools[640][1].unwrap().1, ToolMode::Push);
+    controls.command(Command::Stop);
+    assert!(sim.tick_with(&mut hands).is_none());
+    sim.end_recording();
+    let hash = sim.state_hash();
+    assert!(sim.cutter().totals().separations >= 32);
+    drop(sim);
+    rec.finish().unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.starts_with("grm-recording 3\n"), "{}", &text[..40]);
+    assert!(text.contains("\ntools 2\ntool capsule "), "{}", &text[..300]);
+    assert!(text.contains("\nc 620 tool1-push\n"));
+
+    let recording = record::read(&path).unwrap();
+    assert_eq!(recording.header.more_shapes.len(), 1);
+    let (mut fresh, _) = Sim::new(&scene, opts).unwrap();
+    fresh.set_tool_shape(1, recording.header.more_shapes[0]);
+    let (fresh, report) = rt::replay(fresh, &recording).unwrap();
+    assert_eq!(report.ticks, 800);
+    assert_eq!(fresh.state_hash(), hash, "the replay ends where the run did");
+    assert_eq!(recording.end.1, hash);
+}

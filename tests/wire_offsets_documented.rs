@@ -81,11 +81,11 @@ fn every_record_on_the_page_is_laid_out_as_the_code_lays_it_out() {
         ),
         (
             "grm_Feedback",
-            rows!(Feedback; tick, time_ns, force, torque, contacts, tool, _pad, pose_seq, pose_timestamp_ns),
+            rows!(Feedback; tick, time_ns, force, torque, contacts, tool, tool_id, _pad, pose_seq, pose_timestamp_ns),
         ),
         (
             "grm_Pose",
-            rows!(Pose; seq, timestamp_ns, position, orientation, mode, buttons, _pad),
+            rows!(Pose; seq, timestamp_ns, position, orientation, mode, buttons, tool_id, _pad),
         ),
         ("grm_Control", rows!(Control; seq, command, _pad)),
         (

@@ -68,7 +68,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             fixed_iterations: false,
         },
     )?;
+    let tools = 1 + rec.header.more_shapes.len();
+    if tools != sim.tool_count() {
+        bail!(
+            "{} was recorded with {tools} tool(s) and the scene has {}: replay it with the \
+             scene it was recorded with",
+            args.file.display(),
+            sim.tool_count()
+        );
+    }
     sim.set_shape(rec.header.shape);
+    for (i, &s) in rec.header.more_shapes.iter().enumerate() {
+        sim.set_tool_shape(i + 1, s);
+    }
     let (_sim, report) = rt::replay(sim, &rec)?;
     if let Some(out) = report_out {
         super::run::write_report(out, &report)?;

@@ -304,6 +304,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     voxel_model: args.voxel_model,
                     gravity: scene.params.gravity,
                     shape: sim.shape(),
+                    more_shapes: (1..sim.tool_count())
+                        .filter_map(|i| sim.tool_shape(i))
+                        .collect(),
                     clock: clock.name().into(),
                     rate_hz: sim.params().rate_hz,
                     time_scale: sim.params().time_scale,

@@ -20,6 +20,12 @@
 //! end <ticks> <state_hash hex> <events dropped>
 //! ```
 //!
+//! A run of several tools (the scene's `tools`) writes version 3: after
+//! tool 0's `tool` line, `tools <n>` and a `tool` line for each of the
+//! others (ids 1 to n − 1), and every `t` line carries n tools, each
+//! `<mode|-> <px> … <qz>` (or `-`) in id order. A single-tool run writes
+//! version 2, as before.
+//!
 //! `t` lines carry the tool's mode (`push`, `blade`, `grasp`, or `-` when
 //! there is no tool), the pose it used, how many model steps were taken,
 //! and how many faces were released and reconstruction operations done.
@@ -92,7 +98,11 @@ pub struct Header {
     pub voxel_model: bool,
     /// Gravity as the run had it (`--no-gravity` changes it).
     pub gravity: [f64; 3],
+    /// Tool 0's shape.
     pub shape: ToolShape,
+    /// The shapes of the tools with ids 1, 2, … (empty: one tool; a
+    /// version-3 recording).
+    pub more_shapes: Vec<ToolShape>,
     /// `"real"` or `"virtual"`.
     pub clock: String,
     pub rate_hz: f64,

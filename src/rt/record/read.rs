@@ -101,6 +101,7 @@ pub fn read(path: &Path) -> Result<Recording, ReadError> {
         at: 0,
     };
     let header = read_header(&mut r)?;
+    let tools = 1 + header.more_shapes.len();
     let mut events = Vec::new();
     let mut end = None;
     let mut ticks = 0u64;
@@ -131,7 +132,7 @@ pub fn read(path: &Path) -> Result<Recording, ReadError> {
                 events.push(Event::Command(t, c));
             }
             ["t", rest @ ..] => {
-                let t = tick_line(rest).map_err(|e| match e {
+                let t = tick_line(rest, tools).map_err(|e| match e {
                     Fault::Bounds(e) => r.out_of_bounds(e),
                     Fault::Bad(e) => r.malformed(format!("bad line `{l}`: {e}")),
                 })?;
@@ -166,9 +167,10 @@ pub fn read(path: &Path) -> Result<Recording, ReadError> {
 
 fn read_header(r: &mut Lines) -> Result<Header, ReadError> {
     let version = r.key("grm-recording")?;
-    let v2 = match version.as_str() {
-        "1" => false,
-        "2" => true,
+    let (v2, v3) = match version.as_str() {
+        "1" => (false, false),
+        "2" => (true, false),
+        "3" => (true, true),
         _ => {
             return Err(ReadError::Version {
                 path: r.path(),
@@ -217,6 +219,27 @@ fn read_header(r: &mut Lines) -> Result<Header, ReadError> {
         Fault::Bounds(e) => r.out_of_bounds(e),
         Fault::Bad(e) => r.malformed(e),
     })?;
+    let mut more_shapes = Vec::new();
+    if v3 {
+        let n = r.key("tools")?;
+        let n: usize = n
+            .parse()
+            .ok()
+            .filter(|n| (2..=crate::model::TOOL_CAPACITY).contains(n))
+            .ok_or_else(|| {
+                r.malformed(format!(
+                    "`tools` must be 2 to {} (a single tool writes version 2), got `{n}`",
+                    crate::model::TOOL_CAPACITY
+                ))
+            })?;
+        for _ in 1..n {
+            let tool = r.key("tool")?;
+            more_shapes.push(tool_shape(&tool).map_err(|e| match e {
+                Fault::Bounds(e) => r.out_of_bounds(e),
+                Fault::Bad(e) => r.malformed(e),
+            })?);
+        }
+    }
     let clock = r.key("clock")?;
     if clock != "real" && clock != "virtual" {
         return Err(r.malformed(format!("`clock` must be real or virtual, got `{clock}`")));
@@ -229,6 +252,7 @@ fn read_header(r: &mut Lines) -> Result<Header, ReadError> {
         voxel_model,
         gravity,
         shape,
+        more_shapes,
         clock,
         rate_hz,
         time_scale,
@@ -271,9 +295,9 @@ fn tool_shape(line: &str) -> Result<ToolShape, Fault> {
     })
 }
 
-/// A `t` line's fields after the `t`, checked as the loop checks its
-/// inputs and decisions.
-fn tick_line(w: &[&str]) -> Result<TickInput, Fault> {
+/// A `t` line's fields after the `t`, with `tools` tools, checked as the
+/// loop checks its inputs and decisions.
+fn tick_line(w: &[&str], tools: usize) -> Result<TickInput, Fault> {
     let [t, s, fc, o, pz, rest @ ..] = w else {
         return Err(Fault::Bad("too few fields".into()));
     };
@@ -301,9 +325,43 @@ fn tick_line(w: &[&str]) -> Result<TickInput, Fault> {
         return Err(format!("at most {most} operations in a tick, got {ops}").into());
     }
     let faces = u32::try_from(int(fc, "faces")?).map_err(|_| format!("{fc} faces"))?;
-    let tool = match rest {
-        ["-"] => None,
-        [m, f @ ..] if f.len() == 7 => {
+    let mut rest = rest;
+    let mut tool = None;
+    let mut more_tools = [None; crate::model::TOOL_CAPACITY - 1];
+    for id in 0..tools {
+        let (t, after) = tool_fields(rest)?;
+        match id {
+            0 => tool = t,
+            id => more_tools[id - 1] = t,
+        }
+        rest = after;
+    }
+    if !rest.is_empty() {
+        return Err(Fault::Bad(match tools {
+            1 => "the tool needs a mode and 7 numbers, or `-`".into(),
+            n => format!("{} fields after the {n} tools", rest.len()),
+        }));
+    }
+    Ok(TickInput {
+        tick: int(t, "tick")?,
+        substeps: substeps as u32,
+        faces,
+        ops: ops as u32,
+        paused,
+        tool,
+        more_tools,
+    })
+}
+
+/// One tool at the start of `w`: `-`, or a mode and 7 numbers (a pose
+/// the loop would take); and the fields after it.
+#[allow(clippy::type_complexity)]
+fn tool_fields<'a, 'b>(
+    w: &'a [&'b str],
+) -> Result<(Option<(ToolMode, [f32; 3], [f32; 4])>, &'a [&'b str]), Fault> {
+    match w {
+        ["-", after @ ..] => Ok((None, after)),
+        [m, f @ ..] if f.len() >= 7 && *m != "-" => {
             let m = match *m {
                 "push" => ToolMode::Push,
                 "blade" => ToolMode::Blade,
@@ -311,7 +369,7 @@ fn tick_line(w: &[&str]) -> Result<TickInput, Fault> {
                 _ => return Err(format!("no tool mode `{m}` (push, blade, grasp or -)").into()),
             };
             let mut x = [0f32; 7];
-            for (k, s) in f.iter().enumerate() {
+            for (k, s) in f[..7].iter().enumerate() {
                 x[k] = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
             }
             let (p, q) = ([x[0], x[1], x[2]], [x[3], x[4], x[5], x[6]]);
@@ -322,21 +380,10 @@ fn tick_line(w: &[&str]) -> Result<TickInput, Fault> {
                         .into(),
                 ));
             }
-            Some((m, p, q))
+            Ok((Some((m, p, q)), &f[7..]))
         }
-        _ => {
-            return Err(Fault::Bad(
-                "the tool needs a mode and 7 numbers, or `-`".into(),
-            ));
-        }
-    };
-    Ok(TickInput {
-        tick: int(t, "tick")?,
-        substeps: substeps as u32,
-        faces,
-        ops: ops as u32,
-        paused,
-        tool,
-        more_tools: [None; crate::model::TOOL_CAPACITY - 1],
-    })
+        _ => Err(Fault::Bad(
+            "the tool needs a mode and 7 numbers, or `-`".into(),
+        )),
+    }
 }

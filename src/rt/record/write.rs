@@ -31,9 +31,10 @@ impl Recorder {
             source,
         })?;
         let (tx, rx) = bounded(EVENT_CAPACITY);
+        let tools = 1 + header.more_shapes.len();
         let handle = std::thread::Builder::new()
             .name("grm-recorder".into())
-            .spawn(move || write_events(w, rx))
+            .spawn(move || write_events(w, rx, tools))
             .map_err(|source| RecordError::Spawn { source })?;
         Ok(Recorder {
             events: tx,
@@ -54,8 +55,19 @@ impl Recorder {
     }
 }
 
+fn write_shape(w: &mut impl Write, shape: ToolShape) -> std::io::Result<()> {
+    match shape {
+        ToolShape::Sphere { radius } => writeln!(w, "tool sphere {radius:?}"),
+        ToolShape::Capsule {
+            radius,
+            half_length,
+        } => writeln!(w, "tool capsule {radius:?} {half_length:?}"),
+    }
+}
+
 fn write_header(w: &mut impl Write, header: &Header) -> std::io::Result<()> {
-    writeln!(w, "grm-recording 2")?;
+    let version = if header.more_shapes.is_empty() { 2 } else { 3 };
+    writeln!(w, "grm-recording {version}")?;
     writeln!(w, "scene {}", header.scene.as_deref().unwrap_or("-"))?;
     match header.scene_hash {
         Some(h) => writeln!(w, "scene_hash {h:016x}")?,
@@ -64,12 +76,12 @@ fn write_header(w: &mut impl Write, header: &Header) -> std::io::Result<()> {
     writeln!(w, "voxel_model {}", header.voxel_model as u8)?;
     let [gx, gy, gz] = header.gravity;
     writeln!(w, "gravity {gx:?} {gy:?} {gz:?}")?;
-    match header.shape {
-        ToolShape::Sphere { radius } => writeln!(w, "tool sphere {radius:?}")?,
-        ToolShape::Capsule {
-            radius,
-            half_length,
-        } => writeln!(w, "tool capsule {radius:?} {half_length:?}")?,
+    write_shape(w, header.shape)?;
+    if !header.more_shapes.is_empty() {
+        writeln!(w, "tools {}", 1 + header.more_shapes.len())?;
+        for &s in &header.more_shapes {
+            write_shape(w, s)?;
+        }
     }
     writeln!(w, "clock {}", header.clock)?;
     writeln!(w, "rate_hz {:?}", header.rate_hz)?;
@@ -91,7 +103,33 @@ const POLL: std::time::Duration = std::time::Duration::from_millis(2);
 /// short sleep) rather than blocking in `recv`: a receiver that never
 /// waits leaves the channel's waker empty, so the loop's `try_send` takes
 /// no lock and makes no system call to wake it.
-fn write_events(mut w: BufWriter<std::fs::File>, rx: Receiver<Event>) -> std::io::Result<u64> {
+/// One tool of a `t` line: ` <mode> <px> … <qz>`, or ` -`.
+fn write_tool(
+    w: &mut impl Write,
+    tool: Option<(ToolMode, [f32; 3], [f32; 4])>,
+) -> std::io::Result<()> {
+    match tool {
+        None => write!(w, " -"),
+        Some((m, p, q)) => write!(
+            w,
+            " {} {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
+            mode_name(m),
+            p[0],
+            p[1],
+            p[2],
+            q[0],
+            q[1],
+            q[2],
+            q[3]
+        ),
+    }
+}
+
+fn write_events(
+    mut w: BufWriter<std::fs::File>,
+    rx: Receiver<Event>,
+    tools: usize,
+) -> std::io::Result<u64> {
     let mut n = 0;
     loop {
         let e = match rx.try_recv() {
@@ -110,21 +148,11 @@ fn write_events(mut w: BufWriter<std::fs::File>, rx: Receiver<Event>) -> std::io
                     "t {} {} {} {} {}",
                     t.tick, t.substeps, t.faces, t.ops, t.paused as u8
                 )?;
-                match t.tool {
-                    None => writeln!(w, " -")?,
-                    Some((m, p, q)) => writeln!(
-                        w,
-                        " {} {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
-                        mode_name(m),
-                        p[0],
-                        p[1],
-                        p[2],
-                        q[0],
-                        q[1],
-                        q[2],
-                        q[3]
-                    )?,
+                write_tool(&mut w, t.tool)?;
+                for &more in &t.more_tools[..tools - 1] {
+                    write_tool(&mut w, more)?;
                 }
+                writeln!(w)?;
             }
             Event::End {
                 ticks,
