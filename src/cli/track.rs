@@ -43,6 +43,11 @@ pub struct Args {
     /// p99, p99.9 and the largest of each (docs/ipc.md, "Latency").
     #[arg(long, value_name = "ROUND_TRIPS")]
     latency: Option<u32>,
+    /// The tool the poses move and whose feedback is read: its index in
+    /// the scene's `tools` (default 0, the one `tool`; `--latency` is tool
+    /// 0's).
+    #[arg(long, default_value_t = 0)]
+    tool_id: u8,
 }
 
 fn mode_code(m: ToolMode) -> u8 {
@@ -106,7 +111,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     );
     let t0 = Instant::now();
     let mut seq = 0u64;
-    let mut tally = Tally::default();
+    let mut tally = Tally {
+        tool_id: args.tool_id,
+        ..Tally::default()
+    };
     let mut next = t0;
     // iceoryx2 0.10 makes a connection only when it sees the other side's
     // list of ports change, and a failed one is only logged: a pose
@@ -130,6 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             position: p,
             orientation: q,
             mode: mode_code(traj.mode),
+            tool_id: args.tool_id,
             ..msg::Pose::default()
         });
         let short = match sent {
@@ -183,6 +192,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 /// What came back: feedback samples, those in contact, the largest force,
 /// and a line a second.
 struct Tally {
+    /// The tool whose samples count (the others' are skipped).
+    tool_id: u8,
     received: u64,
     contact_ticks: u64,
     max_force: f64,
@@ -193,6 +204,7 @@ struct Tally {
 impl Default for Tally {
     fn default() -> Self {
         Tally {
+            tool_id: 0,
             received: 0,
             contact_ticks: 0,
             max_force: 0.0,
@@ -219,6 +231,9 @@ impl Tally {
                 }
             };
             got = true;
+            if f.tool_id != self.tool_id {
+                continue;
+            }
             self.received += 1;
             let m = f.force.iter().map(|x| x * x).sum::<f64>().sqrt();
             if f.contacts > 0 {

@@ -37,7 +37,8 @@ class Pose(ctypes.Structure):
         ("orientation", ctypes.c_float * 4),
         ("mode", ctypes.c_uint8),
         ("buttons", ctypes.c_uint8),
-        ("_pad", ctypes.c_uint8 * 10),
+        ("tool_id", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 9),
     ]
 
     @staticmethod
@@ -56,7 +57,8 @@ class Feedback(ctypes.Structure):
         ("torque", ctypes.c_double * 3),
         ("contacts", ctypes.c_uint32),
         ("tool", ctypes.c_uint8),
-        ("_pad", ctypes.c_uint8 * 3),
+        ("tool_id", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 2),
         ("pose_seq", ctypes.c_uint64),
         ("pose_timestamp_ns", ctypes.c_uint64),
     ]
@@ -202,6 +204,8 @@ def main():
     ap.add_argument("--rate", type=float, default=1000.0)
     ap.add_argument("--seconds", type=float)
     ap.add_argument("--time-scale", type=float, default=1.0)
+    ap.add_argument("--tool-id", type=int, default=0,
+                    help="the tool this device moves and feels (its index in the scene's tools)")
     ap.add_argument("--origin", default="0.016,0.016,0.038",
                     help="the spring device's rest point, m (above cube-32's top)")
     a = ap.parse_args()
@@ -249,6 +253,8 @@ def main():
             if s is None:
                 return
             f = s.payload().contents
+            if f.tool_id != a.tool_id:
+                continue  # another tool's sample (one per tool each tick)
             totals["received"] += 1
             m = math.sqrt(sum(x * x for x in f.force))
             totals["contact"] += f.contacts > 0
@@ -274,6 +280,7 @@ def main():
             position=(ctypes.c_float * 3)(*p),
             orientation=(ctypes.c_float * 4)(*q),
             mode=mode,
+            tool_id=a.tool_id,
         ))
         sample.send()
         drain(now)

@@ -48,6 +48,10 @@
 // Hold what it touches.
 #define GRM_MODE_GRASP 4
 
+// Tool ids a pose or a feedback may carry: `0..GRM_TRACKER_TOOL_CAPACITY`
+// (the loop's `rt::TOOL_CAPACITY`).
+#define GRM_TRACKER_TOOL_CAPACITY 4
+
 // An open tracker: its node, the pose and feedback services and their
 // ports, and the newest feedback received. Opaque to C.
 typedef struct GrmTracker GrmTracker;
@@ -70,7 +74,10 @@ typedef struct GrmPose {
   uint8_t mode;
   // Buttons pressed, one bit each (not used by the loop yet).
   uint8_t buttons;
-  uint8_t _pad[10];
+  // Which tool the pose moves: its index in the scene's `tools` (0 for
+  // the one `tool`; the loop refuses and counts an id it lacks).
+  uint8_t tool_id;
+  uint8_t _pad[9];
 } GrmPose;
 
 // The loop's reaction on the tool (`grm_Feedback`, 88 bytes), every
@@ -86,9 +93,12 @@ typedef struct GrmFeedback {
   double torque[3];
   // Vertices the tool pushed out this tick.
   uint32_t contacts;
-  // 1 when a tool took part in the tick.
+  // 1 when the tool took part in the tick.
   uint8_t tool;
-  uint8_t _pad[3];
+  // Which tool this is for: its index in the scene's `tools` (0 for the
+  // one `tool`). The loop sends one sample per tool each tick.
+  uint8_t tool_id;
+  uint8_t _pad[2];
   // The `seq` of the newest pose the loop had received when the tick
   // took its inputs (0: none yet): the pose this feedback answers.
   uint64_t pose_seq;
@@ -122,18 +132,33 @@ int32_t grm_tracker_open(const char *prefix, const char *file_prefix, struct Grm
 // points to a `GrmPose`.
 int32_t grm_tracker_send_pose(struct GrmTracker *tracker, const struct GrmPose *pose);
 
-// The newest feedback received so far into `*out` (its `tick` says how
-// old it is). Returns `GRM_TRACKER_OK`, `GRM_TRACKER_NO_FEEDBACK` (none
-// yet; `*out` untouched), `GRM_TRACKER_ERR_ARGUMENT` or
-// `GRM_TRACKER_ERR_RECEIVE`. Never waits.
+// Tool 0's newest feedback received so far into `*out` (its `tick`
+// says how old it is): `grm_tracker_latest_feedback_of` for tool 0, the
+// one tool of a scene with `tool`. Returns `GRM_TRACKER_OK`,
+// `GRM_TRACKER_NO_FEEDBACK` (none yet; `*out` untouched),
+// `GRM_TRACKER_ERR_ARGUMENT` or `GRM_TRACKER_ERR_RECEIVE`. Never waits.
 //
 // # Safety
 //
 // `tracker` is open; `out` points to writable room for a `GrmFeedback`.
 int32_t grm_tracker_latest_feedback(struct GrmTracker *tracker, struct GrmFeedback *out);
 
-// Waits up to `timeout_ns` for feedback newer than any received before
-// the call, and puts the newest in `*out`. Returns `GRM_TRACKER_OK`,
+// The newest feedback received so far for the tool `tool_id` (its index
+// in the scene's `tools`) into `*out`. Returns as
+// `grm_tracker_latest_feedback`; `GRM_TRACKER_ERR_ARGUMENT` also for an
+// id at or past the loop's capacity (`GRM_TRACKER_TOOL_CAPACITY`). Never
+// waits.
+//
+// # Safety
+//
+// As for `grm_tracker_latest_feedback`.
+int32_t grm_tracker_latest_feedback_of(struct GrmTracker *tracker,
+                                       uint8_t tool_id,
+                                       struct GrmFeedback *out);
+
+// Waits up to `timeout_ns` for tool 0's feedback newer than any
+// received before the call, and puts the newest in `*out`:
+// `grm_tracker_wait_feedback_of` for tool 0. Returns `GRM_TRACKER_OK`,
 // `GRM_TRACKER_TIMEOUT` (`*out` untouched), `GRM_TRACKER_ERR_ARGUMENT`
 // or `GRM_TRACKER_ERR_RECEIVE`. Between looks it blocks on the loop's
 // feedback event (`<prefix>/events`) for at most the time left.
@@ -144,6 +169,19 @@ int32_t grm_tracker_latest_feedback(struct GrmTracker *tracker, struct GrmFeedba
 int32_t grm_tracker_wait_feedback(struct GrmTracker *tracker,
                                   struct GrmFeedback *out,
                                   uint64_t timeout_ns);
+
+// `grm_tracker_wait_feedback` for the tool `tool_id`: waits for its
+// feedback newer than any of its received before the call. Returns as
+// `grm_tracker_wait_feedback`; `GRM_TRACKER_ERR_ARGUMENT` also for an id
+// at or past `GRM_TRACKER_TOOL_CAPACITY`.
+//
+// # Safety
+//
+// As for `grm_tracker_latest_feedback`.
+int32_t grm_tracker_wait_feedback_of(struct GrmTracker *tracker,
+                                     uint8_t tool_id,
+                                     struct GrmFeedback *out,
+                                     uint64_t timeout_ns);
 
 // Closes `tracker` (NULL is ignored): its ports and node go.
 //

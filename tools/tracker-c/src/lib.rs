@@ -49,7 +49,8 @@ pub struct GrmTracker {
     s_pose: services::Factory<msg::Pose>,
     s_feedback: services::Factory<msg::Feedback>,
     _node: Node<ipc::Service>,
-    latest: Option<GrmFeedback>,
+    /// Per tool id, the newest feedback received.
+    latest: [Option<GrmFeedback>; grm::rt::TOOL_CAPACITY],
     pose_nudge: Nudge,
     feedback_nudge: Nudge,
 }
@@ -80,7 +81,7 @@ impl GrmTracker {
             s_pose,
             s_feedback,
             _node: node,
-            latest: None,
+            latest: [None; grm::rt::TOOL_CAPACITY],
             pose_nudge: Nudge::default(),
             feedback_nudge: Nudge::default(),
         })
@@ -99,14 +100,19 @@ impl GrmTracker {
         }
     }
 
-    /// Takes every waiting sample, keeping the newest; whether one came.
-    fn drain(&mut self) -> Result<bool, i32> {
-        let mut got = false;
+    /// Takes every waiting sample, keeping each tool's newest; whether
+    /// one of `tool` came.
+    fn drain(&mut self, tool: usize) -> Result<bool, i32> {
+        let (mut got, mut any) = (false, false);
         loop {
             match self.feedback.receive() {
                 Ok(Some(s)) => {
-                    self.latest = Some(GrmFeedback::from(&*s));
-                    got = true;
+                    let id = s.tool_id as usize;
+                    if let Some(slot) = self.latest.get_mut(id) {
+                        *slot = Some(GrmFeedback::from(&*s));
+                    }
+                    got |= id == tool;
+                    any = true;
                 }
                 Ok(None) => break,
                 Err(e) => {
@@ -117,7 +123,7 @@ impl GrmTracker {
                 }
             }
         }
-        let silent = !got && self.s_feedback.dynamic_config().number_of_publishers() > 0;
+        let silent = !any && self.s_feedback.dynamic_config().number_of_publishers() > 0;
         if self.feedback_nudge.check(silent, Instant::now()) {
             grm::ipc::nudge_subscribers(&self.s_feedback);
         }
@@ -193,10 +199,11 @@ pub unsafe extern "C" fn grm_tracker_send_pose(
     })
 }
 
-/// The newest feedback received so far into `*out` (its `tick` says how
-/// old it is). Returns `GRM_TRACKER_OK`, `GRM_TRACKER_NO_FEEDBACK` (none
-/// yet; `*out` untouched), `GRM_TRACKER_ERR_ARGUMENT` or
-/// `GRM_TRACKER_ERR_RECEIVE`. Never waits.
+/// Tool 0's newest feedback received so far into `*out` (its `tick`
+/// says how old it is): `grm_tracker_latest_feedback_of` for tool 0, the
+/// one tool of a scene with `tool`. Returns `GRM_TRACKER_OK`,
+/// `GRM_TRACKER_NO_FEEDBACK` (none yet; `*out` untouched),
+/// `GRM_TRACKER_ERR_ARGUMENT` or `GRM_TRACKER_ERR_RECEIVE`. Never waits.
 ///
 /// # Safety
 ///
@@ -204,6 +211,25 @@ pub unsafe extern "C" fn grm_tracker_send_pose(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn grm_tracker_latest_feedback(
     tracker: *mut GrmTracker,
+    out: *mut GrmFeedback,
+) -> i32 {
+    // SAFETY: the caller's contract is this one's.
+    unsafe { grm_tracker_latest_feedback_of(tracker, 0, out) }
+}
+
+/// The newest feedback received so far for the tool `tool_id` (its index
+/// in the scene's `tools`) into `*out`. Returns as
+/// `grm_tracker_latest_feedback`; `GRM_TRACKER_ERR_ARGUMENT` also for an
+/// id at or past the loop's capacity (`GRM_TRACKER_TOOL_CAPACITY`). Never
+/// waits.
+///
+/// # Safety
+///
+/// As for `grm_tracker_latest_feedback`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn grm_tracker_latest_feedback_of(
+    tracker: *mut GrmTracker,
+    tool_id: u8,
     out: *mut GrmFeedback,
 ) -> i32 {
     guard(|| {
@@ -214,10 +240,14 @@ pub unsafe extern "C" fn grm_tracker_latest_feedback(
                 "grm_tracker_latest_feedback: a null pointer",
             );
         };
-        if let Err(code) = t.drain() {
+        let id = tool_id as usize;
+        if id >= grm::rt::TOOL_CAPACITY {
+            return fail(GRM_TRACKER_ERR_ARGUMENT, format!("no tool id {tool_id}"));
+        }
+        if let Err(code) = t.drain(id) {
             return code;
         }
-        match t.latest {
+        match t.latest[id] {
             Some(f) => {
                 *out = f;
                 GRM_TRACKER_OK
@@ -227,8 +257,9 @@ pub unsafe extern "C" fn grm_tracker_latest_feedback(
     })
 }
 
-/// Waits up to `timeout_ns` for feedback newer than any received before
-/// the call, and puts the newest in `*out`. Returns `GRM_TRACKER_OK`,
+/// Waits up to `timeout_ns` for tool 0's feedback newer than any
+/// received before the call, and puts the newest in `*out`:
+/// `grm_tracker_wait_feedback_of` for tool 0. Returns `GRM_TRACKER_OK`,
 /// `GRM_TRACKER_TIMEOUT` (`*out` untouched), `GRM_TRACKER_ERR_ARGUMENT`
 /// or `GRM_TRACKER_ERR_RECEIVE`. Between looks it blocks on the loop's
 /// feedback event (`<prefix>/events`) for at most the time left.
@@ -242,6 +273,25 @@ pub unsafe extern "C" fn grm_tracker_wait_feedback(
     out: *mut GrmFeedback,
     timeout_ns: u64,
 ) -> i32 {
+    // SAFETY: the caller's contract is this one's.
+    unsafe { grm_tracker_wait_feedback_of(tracker, 0, out, timeout_ns) }
+}
+
+/// `grm_tracker_wait_feedback` for the tool `tool_id`: waits for its
+/// feedback newer than any of its received before the call. Returns as
+/// `grm_tracker_wait_feedback`; `GRM_TRACKER_ERR_ARGUMENT` also for an id
+/// at or past `GRM_TRACKER_TOOL_CAPACITY`.
+///
+/// # Safety
+///
+/// As for `grm_tracker_latest_feedback`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn grm_tracker_wait_feedback_of(
+    tracker: *mut GrmTracker,
+    tool_id: u8,
+    out: *mut GrmFeedback,
+    timeout_ns: u64,
+) -> i32 {
     guard(|| {
         // SAFETY: valid or null, by the contract.
         let (Some(t), Some(out)) = (unsafe { tracker.as_mut() }, unsafe { out.as_mut() }) else {
@@ -250,12 +300,16 @@ pub unsafe extern "C" fn grm_tracker_wait_feedback(
                 "grm_tracker_wait_feedback: a null pointer",
             );
         };
+        let id = tool_id as usize;
+        if id >= grm::rt::TOOL_CAPACITY {
+            return fail(GRM_TRACKER_ERR_ARGUMENT, format!("no tool id {tool_id}"));
+        }
         let end = Instant::now() + Duration::from_nanos(timeout_ns);
         loop {
-            match t.drain() {
+            match t.drain(id) {
                 Err(code) => return code,
                 Ok(true) => {
-                    *out = t.latest.unwrap_or_default();
+                    *out = t.latest[id].unwrap_or_default();
                     return GRM_TRACKER_OK;
                 }
                 Ok(false) => {

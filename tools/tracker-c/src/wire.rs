@@ -26,7 +26,10 @@ pub struct GrmPose {
     pub mode: u8,
     /// Buttons pressed, one bit each (not used by the loop yet).
     pub buttons: u8,
-    pub _pad: [u8; 10],
+    /// Which tool the pose moves: its index in the scene's `tools` (0 for
+    /// the one `tool`; the loop refuses and counts an id it lacks).
+    pub tool_id: u8,
+    pub _pad: [u8; 9],
 }
 
 /// The loop's reaction on the tool (`grm_Feedback`, 88 bytes), every
@@ -44,9 +47,12 @@ pub struct GrmFeedback {
     pub torque: [f64; 3],
     /// Vertices the tool pushed out this tick.
     pub contacts: u32,
-    /// 1 when a tool took part in the tick.
+    /// 1 when the tool took part in the tick.
     pub tool: u8,
-    pub _pad: [u8; 3],
+    /// Which tool this is for: its index in the scene's `tools` (0 for the
+    /// one `tool`). The loop sends one sample per tool each tick.
+    pub tool_id: u8,
+    pub _pad: [u8; 2],
     /// The `seq` of the newest pose the loop had received when the tick
     /// took its inputs (0: none yet): the pose this feedback answers.
     pub pose_seq: u64,
@@ -86,8 +92,8 @@ macro_rules! same_layout {
     };
 }
 
-same_layout!(GrmPose, msg::Pose; seq, timestamp_ns, position, orientation, mode, buttons, _pad);
-same_layout!(GrmFeedback, msg::Feedback; tick, time_ns, force, torque, contacts, tool, _pad, pose_seq, pose_timestamp_ns);
+same_layout!(GrmPose, msg::Pose; seq, timestamp_ns, position, orientation, mode, buttons, tool_id, _pad);
+same_layout!(GrmFeedback, msg::Feedback; tick, time_ns, force, torque, contacts, tool, tool_id, _pad, pose_seq, pose_timestamp_ns);
 // The documented sizes (docs/ipc.md), which the header's users rely on.
 const _: () = assert!(size_of::<GrmPose>() == 56 && size_of::<GrmFeedback>() == 88);
 
@@ -100,7 +106,8 @@ impl From<&GrmPose> for msg::Pose {
             orientation: p.orientation,
             mode: p.mode,
             buttons: p.buttons,
-            _pad: [0; 10],
+            tool_id: p.tool_id,
+            _pad: [0; 9],
         }
     }
 }
@@ -114,9 +121,15 @@ impl From<&msg::Feedback> for GrmFeedback {
             torque: f.torque,
             contacts: f.contacts,
             tool: f.tool,
-            _pad: [0; 3],
+            tool_id: f.tool_id,
+            _pad: [0; 2],
             pose_seq: f.pose_seq,
             pose_timestamp_ns: f.pose_timestamp_ns,
         }
     }
 }
+
+/// Tool ids a pose or a feedback may carry: `0..GRM_TRACKER_TOOL_CAPACITY`
+/// (the loop's `rt::TOOL_CAPACITY`).
+pub const GRM_TRACKER_TOOL_CAPACITY: u8 = 4;
+const _: () = assert!(GRM_TRACKER_TOOL_CAPACITY as usize == grm::rt::TOOL_CAPACITY);

@@ -92,7 +92,8 @@ fn a_pose_arrives_as_the_loops_pose_and_feedback_comes_back() {
             orientation: [1.0, 0.0, 0.0, 0.0],
             mode: msg::MODE_PUSH,
             buttons: 2,
-            _pad: [0; 10],
+            tool_id: 0,
+            _pad: [0; 9],
         }
     );
     for tick in [1, 2] {
@@ -105,6 +106,15 @@ fn a_pose_arrives_as_the_loops_pose_and_feedback_comes_back() {
             ..msg::Feedback::default()
         };
         feedback.send_copy(sample).unwrap();
+        // A second tool's sample each tick, after tool 0's (id order).
+        feedback
+            .send_copy(msg::Feedback {
+                force: [0.1, 0.0, 0.0],
+                contacts: 9,
+                tool_id: 1,
+                ..sample
+            })
+            .unwrap();
     }
     let mut f = GrmFeedback::default();
     assert_eq!(
@@ -126,6 +136,30 @@ fn a_pose_arrives_as_the_loops_pose_and_feedback_comes_back() {
         unsafe { grm_tracker_wait_feedback(t, &mut again, 1_000_000) },
         GRM_TRACKER_TIMEOUT,
         "nothing newer came"
+    );
+    // Today's calls are tool 0's; the `_of` calls ask for a tool id.
+    let mut other = GrmFeedback::default();
+    assert_eq!(
+        unsafe { grm_tracker_latest_feedback_of(t, 1, &mut other) },
+        GRM_TRACKER_OK
+    );
+    assert_eq!(
+        (other.tick, other.force, other.contacts, other.tool_id),
+        (2, [0.1, 0.0, 0.0], 9, 1)
+    );
+    assert_eq!(f.tool_id, 0);
+    assert_eq!(
+        unsafe { grm_tracker_latest_feedback_of(t, 2, &mut other) },
+        GRM_TRACKER_NO_FEEDBACK,
+        "no tool 2 in the samples"
+    );
+    assert_eq!(
+        unsafe { grm_tracker_wait_feedback_of(t, 1, &mut other, 1_000_000) },
+        GRM_TRACKER_TIMEOUT
+    );
+    assert_eq!(
+        unsafe { grm_tracker_latest_feedback_of(t, GRM_TRACKER_TOOL_CAPACITY, &mut other) },
+        GRM_TRACKER_ERR_ARGUMENT
     );
     unsafe { grm_tracker_close(t) };
 }
