@@ -59,7 +59,8 @@ const MORE: f32 = 0.010;
 const TICKS: u64 = 1900;
 
 fn grasp_x(tick: u64) -> f32 {
-    let ramp = |t: u64, t0: u64, t1: u64| ((t.saturating_sub(t0)) as f32 / (t1 - t0) as f32).min(1.0);
+    let ramp =
+        |t: u64, t0: u64, t1: u64| ((t.saturating_sub(t0)) as f32 / (t1 - t0) as f32).min(1.0);
     GRASP_AT[0] + PULL * ramp(tick, 0, 200) + MORE * ramp(tick, 1200, 1700)
 }
 
@@ -208,7 +209,9 @@ fn a_grasp_holds_a_flap_while_a_blade_cuts_it_off() {
     let mut base_dx_before_more = (0.0, 0.0);
     for tick in 0..TICKS {
         sim.tick_with(&mut hands).unwrap();
-        let tool = hands.tools.last().unwrap()[0].expect("the grasp took part").0;
+        let tool = hands.tools.last().unwrap()[0]
+            .expect("the grasp took part")
+            .0;
         let g = sim.grasp(0).unwrap();
         assert!(g.active(), "tick {tick}: the grasp holds");
         if tick == 0 {
@@ -233,7 +236,10 @@ fn a_grasp_holds_a_flap_while_a_blade_cuts_it_off() {
             // Attached and pulled 3 mm: how far the flap's base came.
             flap_dx_attached = mean_dx(&sim, CUT_X + 0.001, CUT_X + 0.004);
             shift = mean_dx(&sim, CUT_X - 0.003, CUT_X + 0.0005);
-            assert!(sim.cutter().totals().separations == 0, "no cut before the blade");
+            assert!(
+                sim.cutter().totals().separations == 0,
+                "no cut before the blade"
+            );
         }
         if cut_done.is_none() && tick > 300 && !connected(&sim, anchored, flap_end) {
             cut_done = Some(tick);
@@ -276,7 +282,10 @@ fn a_grasp_holds_a_flap_while_a_blade_cuts_it_off() {
     let cut = cut_done.expect("the blade cut the flap off");
     assert!(cut < 700, "cut by tick {cut}, while the blade came down");
     assert!(!connected(&sim, anchored, flap_end));
-    assert!(connected(&sim, anchored, [10, 4, 2]), "the stub is still anchored");
+    assert!(
+        connected(&sim, anchored, [10, 4, 2]),
+        "the stub is still anchored"
+    );
 
     // ... and follows the grasp's 10 mm further pull, which it could not
     // while attached (then its base came a fraction of the 3 mm), while
@@ -286,8 +295,14 @@ fn a_grasp_holds_a_flap_while_a_blade_cuts_it_off() {
     eprintln!("flap base dx over the last pull {flap_dx}, stub {stub_dx}");
     // Attached, the base came about half the pull (the strip stretched
     // between the anchor and the grasp); cut off, all of it.
-    assert!(flap_dx_attached < 0.7 * PULL, "{flap_dx_attached} m of {PULL}");
-    assert!(flap_dx > 0.9 * MORE, "the flap's base came {flap_dx} m of {MORE}");
+    assert!(
+        flap_dx_attached < 0.7 * PULL,
+        "{flap_dx_attached} m of {PULL}"
+    );
+    assert!(
+        flap_dx > 0.9 * MORE,
+        "the flap's base came {flap_dx} m of {MORE}"
+    );
     assert!(stub_dx.abs() < 0.1 * MORE, "the stub moved {stub_dx} m");
 
     // The grasp's force: pulled back while attached, not after the cut.
@@ -304,11 +319,28 @@ fn a_grasp_holds_a_flap_while_a_blade_cuts_it_off() {
     // Each feedback is its own tool's: the grasp's counts its held
     // vertices, the blade's its contacts while it passes through.
     assert!(hands.feedbacks.iter().all(|f| f.len() == 2));
-    assert!(hands.feedbacks.iter().all(|f| f[0].contacts as usize == held.len()));
-    let blade_contacts: u32 = hands.feedbacks[300..700].iter().map(|f| f[1].contacts).sum();
+    assert!(
+        hands
+            .feedbacks
+            .iter()
+            .all(|f| f[0].contacts as usize == held.len())
+    );
+    let blade_contacts: u32 = hands.feedbacks[300..700]
+        .iter()
+        .map(|f| f[1].contacts)
+        .sum();
     assert!(blade_contacts > 0, "the blade pushed as it cut");
-    assert!(hands.feedbacks[..250].iter().all(|f| f[1].contacts == 0 && f[1].force == [0.0; 3]));
-    assert!(hands.tools.iter().all(|t| t[1].is_some_and(|(_, m)| m == ToolMode::Blade)));
+    assert!(
+        hands.feedbacks[..250]
+            .iter()
+            .all(|f| f[1].contacts == 0 && f[1].force == [0.0; 3])
+    );
+    assert!(
+        hands
+            .tools
+            .iter()
+            .all(|t| t[1].is_some_and(|(_, m)| m == ToolMode::Blade))
+    );
 }
 
 #[test]
@@ -354,7 +386,10 @@ fn a_pose_for_a_tool_the_scene_lacks_is_refused_and_counted() {
 
 #[test]
 fn tool_and_tools_together_is_an_error_naming_both() {
-    let both = SCENE.replace("tools: [", "tool: (shape: Sphere(radius: 3)),\n    tools: [");
+    let both = SCENE.replace(
+        "tools: [",
+        "tool: (shape: Sphere(radius: 3)),\n    tools: [",
+    );
     let e = config::parse(&both, Path::new("both.ron"), None).unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("`tool`") && msg.contains("`tools`"), "{msg}");
@@ -424,7 +459,11 @@ fn a_two_tool_run_replays_to_the_same_state() {
     rec.finish().unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     assert!(text.starts_with("grm-recording 3\n"), "{}", &text[..40]);
-    assert!(text.contains("\ntools 2\ntool capsule "), "{}", &text[..300]);
+    assert!(
+        text.contains("\ntools 2\ntool capsule "),
+        "{}",
+        &text[..300]
+    );
     assert!(text.contains("\nc 620 tool1-push\n"));
 
     let recording = record::read(&path).unwrap();
@@ -433,6 +472,10 @@ fn a_two_tool_run_replays_to_the_same_state() {
     fresh.set_tool_shape(1, recording.header.more_shapes[0]);
     let (fresh, report) = rt::replay(fresh, &recording).unwrap();
     assert_eq!(report.ticks, 800);
-    assert_eq!(fresh.state_hash(), hash, "the replay ends where the run did");
+    assert_eq!(
+        fresh.state_hash(),
+        hash,
+        "the replay ends where the run did"
+    );
     assert_eq!(recording.end.1, hash);
 }

@@ -77,6 +77,7 @@ pub mod stats;
 mod tick_plan;
 mod totals;
 
+pub use crate::model::TOOL_CAPACITY;
 pub use clock::{RunClock, monotonic_ns};
 pub use coupling::{Coupling, CouplingParams, CouplingTotals};
 pub use error::{OutletError, ReplayError, RunError, SimError, ToolShapeError};
@@ -86,7 +87,6 @@ pub use input::{
 pub use params::{Costs, RtParams};
 pub use report::{InvariantsReport, Report, Scheduling};
 pub use run::{FIFO_PRIORITY, RunOptions, apply_scheduling, cpu_count, pin_to_cpus, replay, run};
-pub use crate::model::TOOL_CAPACITY;
 pub use setup::{Script, SimScene, ToolSpec};
 pub use sim::{RING_TICKS, Sim, SimOptions};
 pub use totals::Progress;

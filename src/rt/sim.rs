@@ -231,7 +231,10 @@ impl Sim {
 
     /// Tool `id`'s grasp (what it holds while in `Grasp` mode).
     pub fn grasp(&self, id: usize) -> Option<&crate::model::Grasp> {
-        self.pipeline.grasps.get(id).filter(|_| id < self.tools.len())
+        self.pipeline
+            .grasps
+            .get(id)
+            .filter(|_| id < self.tools.len())
     }
 
     /// Tool 0's coupling to its device, when the scene has one.
@@ -512,7 +515,8 @@ impl Sim {
             iterations: r.residual.iterations,
             ..TickRecord::default()
         };
-        let recorded = |t: &Option<(Tool, ToolMode)>| t.map(|(t, m)| (m, t.position, t.orientation));
+        let recorded =
+            |t: &Option<(Tool, ToolMode)>| t.map(|(t, m)| (m, t.position, t.orientation));
         let mut more_tools = [None; TOOL_CAPACITY - 1];
         for (m, t) in more_tools.iter_mut().zip(&tools[1..]) {
             *m = recorded(t);
@@ -610,11 +614,7 @@ pub(crate) struct ToolState {
 }
 
 impl ToolState {
-    fn new(
-        shape: ToolShape,
-        mode: ToolMode,
-        coupling: Option<super::CouplingParams>,
-    ) -> ToolState {
+    fn new(shape: ToolShape, mode: ToolMode, coupling: Option<super::CouplingParams>) -> ToolState {
         ToolState {
             shape,
             mode: Some(mode),

@@ -13,14 +13,14 @@ mod model;
 mod realtime;
 pub(super) mod shapes;
 
-use super::raw::ToolFile;
-use super::trajectory::ToolModeFile;
-use super::{Scene, SceneTool};
-use crate::cut::ToolMode;
 use super::check::{Ctx, P};
 use super::error::ConfigError;
 use super::mesh::Solid;
+use super::raw::ToolFile;
 use super::raw::{SceneFile, ShapeOp, Units};
+use super::trajectory::ToolModeFile;
+use super::{Scene, SceneTool};
+use crate::cut::ToolMode;
 use crate::volume::{EMPTY, VoxelGrid};
 use material::{MAX_MATERIALS, material, patch};
 use shapes::{anchor, scaled_shape};

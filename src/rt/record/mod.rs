@@ -55,6 +55,10 @@ use super::input::Command;
 use crate::cut::ToolMode;
 use crate::model::ToolShape;
 
+/// A tool's mode and pose (position, m; quaternion `[w, x, y, z]`) as a
+/// tick used them.
+pub type ToolInput = (ToolMode, [f32; 3], [f32; 4]);
+
 /// What one tick used.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TickInput {
@@ -66,10 +70,10 @@ pub struct TickInput {
     pub ops: u32,
     pub paused: bool,
     /// Tool 0's mode and pose, when it took part.
-    pub tool: Option<(ToolMode, [f32; 3], [f32; 4])>,
+    pub tool: Option<ToolInput>,
     /// The same for the tools with ids 1, 2, … (`None` beyond the scene's
     /// tools).
-    pub more_tools: [Option<(ToolMode, [f32; 3], [f32; 4])>; crate::model::TOOL_CAPACITY - 1],
+    pub more_tools: [Option<ToolInput>; crate::model::TOOL_CAPACITY - 1],
 }
 
 /// One line of a recording after its header.

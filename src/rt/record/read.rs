@@ -4,7 +4,7 @@
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
-use super::{Event, Header, ReadError, Recording, TickInput};
+use super::{Event, Header, ReadError, Recording, TickInput, ToolInput};
 use crate::bounds::{self, BoundsError, Reals};
 use crate::cut::ToolMode;
 use crate::model::ToolShape;
@@ -355,10 +355,7 @@ fn tick_line(w: &[&str], tools: usize) -> Result<TickInput, Fault> {
 
 /// One tool at the start of `w`: `-`, or a mode and 7 numbers (a pose
 /// the loop would take); and the fields after it.
-#[allow(clippy::type_complexity)]
-fn tool_fields<'a, 'b>(
-    w: &'a [&'b str],
-) -> Result<(Option<(ToolMode, [f32; 3], [f32; 4])>, &'a [&'b str]), Fault> {
+fn tool_fields<'a, 'b>(w: &'a [&'b str]) -> Result<(Option<ToolInput>, &'a [&'b str]), Fault> {
     match w {
         ["-", after @ ..] => Ok((None, after)),
         [m, f @ ..] if f.len() >= 7 && *m != "-" => {

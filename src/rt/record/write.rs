@@ -104,10 +104,7 @@ const POLL: std::time::Duration = std::time::Duration::from_millis(2);
 /// waits leaves the channel's waker empty, so the loop's `try_send` takes
 /// no lock and makes no system call to wake it.
 /// One tool of a `t` line: ` <mode> <px> … <qz>`, or ` -`.
-fn write_tool(
-    w: &mut impl Write,
-    tool: Option<(ToolMode, [f32; 3], [f32; 4])>,
-) -> std::io::Result<()> {
+fn write_tool(w: &mut impl Write, tool: Option<super::ToolInput>) -> std::io::Result<()> {
     match tool {
         None => write!(w, " -"),
         Some((m, p, q)) => write!(
