@@ -55,6 +55,7 @@ fn the_report_has_exactly_the_documented_keys() {
         "poses",
         "rejected_poses",
         "too_fast_poses",
+        "unknown_tool_poses",
         "parked",
         "commands",
         "refused_commands",

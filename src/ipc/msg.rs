@@ -33,8 +33,9 @@ pub struct Feedback {
     /// one `tool`).
     pub tool_id: u8,
     pub _pad: [u8; 2],
-    /// The `seq` of the newest pose the loop had received when the tick
-    /// took its inputs (0: none yet): the pose this feedback answers.
+    /// The `seq` of the newest pose of this tool the loop had received
+    /// when the tick took its inputs (0: none yet): the pose this feedback
+    /// answers.
     pub pose_seq: u64,
     /// That pose's `timestamp_ns`, echoed: a tracker that puts its send
     /// time there reads its round trip off its own clock.
