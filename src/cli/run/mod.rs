@@ -304,6 +304,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     voxel_model: args.voxel_model,
                     gravity: scene.params.gravity,
                     shape: sim.shape(),
+                    more_shapes: (1..sim.tool_count())
+                        .filter_map(|i| sim.tool_shape(i))
+                        .collect(),
                     clock: clock.name().into(),
                     rate_hz: sim.params().rate_hz,
                     time_scale: sim.params().time_scale,
@@ -329,7 +332,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 None
             },
             outlet: ipc_on.then(|| {
-                grm::ipc::outlet_in_frame(
+                grm::ipc::outlet_in_frames(
                     grm::ipc::IpcOptions {
                         prefix: args
                             .ipc_prefix
@@ -339,7 +342,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                         snapshot_every: args.snapshot_every,
                         topology_chunk: args.topology_chunk,
                     },
-                    scene.device_frame,
+                    &scene.device_frames(),
                 )
             }),
         },
