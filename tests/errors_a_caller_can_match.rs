@@ -117,6 +117,7 @@ fn recording(scene: &config::Scene, ticks: u64) -> (record::Recording, tempfile:
             clock: "virtual".into(),
             rate_hz: scene.realtime.rate_hz,
             time_scale: scene.realtime.time_scale,
+            voxel_scale: 1.0,
         },
     )
     .unwrap();

@@ -318,6 +318,7 @@ fn record_run(
             clock: clock.name().into(),
             rate_hz: s.realtime.rate_hz,
             time_scale: s.realtime.time_scale,
+            voxel_scale: 1.0,
         },
     )
     .unwrap();

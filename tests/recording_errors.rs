@@ -22,6 +22,7 @@ fn header() -> Header {
         clock: "virtual".into(),
         rate_hz: 1000.0,
         time_scale: 1.0,
+        voxel_scale: 1.0,
     }
 }
 

@@ -58,7 +58,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     scene.realtime.rate_hz = rec.header.rate_hz;
     scene.realtime.time_scale = rec.header.time_scale;
     scene.params.gravity = rec.header.gravity;
-    let (mut sim, _controls) = Sim::new(
+    // The loop at the voxel size the run's fit chose, not fitted again.
+    scene.realtime.fit = rt::Fit::Off;
+    let (mut sim, _controls) = Sim::at_voxel_scale(
         &scene,
         SimOptions {
             voxel_model: rec.header.voxel_model,
@@ -67,6 +69,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             ring_ticks: None,
             fixed_iterations: false,
         },
+        rec.header.voxel_scale,
     )?;
     sim.set_shape(rec.header.shape);
     let (_sim, report) = rt::replay(sim, &rec)?;

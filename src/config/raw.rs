@@ -402,6 +402,9 @@ pub struct RealtimeFile {
     pub spin_us: f64,
     /// Threads a step runs on (default: the CPUs the process may use).
     pub threads: Option<i64>,
+    /// What the loop does about the machine at start-up: `Off`, `Report`
+    /// (default) or `Resolution`.
+    pub fit: crate::rt::Fit,
     /// The virtual clock's cost table, ns per unit (defaults in
     /// `docs/config.md`).
     pub costs: crate::rt::Costs,
@@ -423,6 +426,7 @@ impl Default for RealtimeFile {
             min_operations: p.min_operations as i64,
             spin_us: p.spin_ns as f64 / 1e3,
             threads: None,
+            fit: crate::rt::Fit::default(),
             costs: crate::rt::Costs::default(),
         }
     }

@@ -24,6 +24,38 @@ impl Anchor {
     }
 }
 
+impl Anchor {
+    /// The anchor in the voxel coordinates of a grid whose voxels are
+    /// `factor` times as large (`volume::VoxelGrid::resampled`): the same
+    /// physical place, with a box's bounds and an axis-aligned half-space's
+    /// plane put on the coarse grid's nearest lattice plane, so that an
+    /// anchor holding a face of the tissue holds the coarse tissue's face.
+    pub fn scaled(&self, factor: f64) -> Anchor {
+        let on_lattice = |x: f64| {
+            let y = x / factor;
+            if x.is_finite() { y.round() } else { y }
+        };
+        match *self {
+            Anchor::Box { min, max } => Anchor::Box {
+                min: min.map(on_lattice),
+                max: max.map(on_lattice),
+            },
+            Anchor::HalfSpace { point, normal } => {
+                let axis_aligned = normal.iter().filter(|&&n| n != 0.0).count() == 1;
+                let mut p = point.map(|x| x / factor);
+                if axis_aligned {
+                    for a in 0..3 {
+                        if normal[a] != 0.0 {
+                            p[a] = on_lattice(point[a]);
+                        }
+                    }
+                }
+                Anchor::HalfSpace { point: p, normal }
+            }
+        }
+    }
+}
+
 /// Capacity reserved at start-up, as multiples of the initial counts
 /// (each in `1.0..=64.0`).
 #[derive(Debug, Clone, Copy, PartialEq)]

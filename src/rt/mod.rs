@@ -57,12 +57,14 @@
 //!    decision taken is written with its tick index; [`replay`] steps a
 //!    new model through them to the same state hash.
 //!
-//! Start-up (building the model, reserving, pinning, `mlockall`) and the
-//! end (the report) are outside the contract.
+//! Start-up (building the model, fitting it to the machine — `fit.rs`,
+//! `realtime.fit` —, reserving, pinning, `mlockall`) and the end (the
+//! report) are outside the contract.
 
 mod clock;
 mod coupling;
 mod error;
+mod fit;
 pub mod hdr_log;
 mod input;
 mod intake;
@@ -80,6 +82,7 @@ mod totals;
 pub use clock::{RunClock, monotonic_ns};
 pub use coupling::{Coupling, CouplingParams, CouplingTotals};
 pub use error::{OutletError, ReplayError, RunError, SimError, ToolShapeError};
+pub use fit::{FIT_MARGIN, Fit, FitReport, FitTrial, VOXEL_LADDER};
 pub use input::{
     COMMAND_CAPACITY, Command, Controls, Inputs, POSE_CAPACITY, Pose, UNIT_TOLERANCE, channels,
 };

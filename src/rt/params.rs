@@ -116,6 +116,10 @@ pub struct RtParams {
     /// CPUs this process may run on, [`crate::model::allowed_cpus`]). The
     /// results are the same on any number.
     pub threads: usize,
+    /// What the loop does about the machine at start-up (default:
+    /// [`Fit::Report`](super::Fit::Report): measure a step and say whether
+    /// it fits its share of the budget; `src/rt/fit.rs`).
+    pub fit: super::Fit,
     /// The virtual clock's cost table.
     pub costs: Costs,
     /// The device's virtual coupling to the tool (the scene's
@@ -138,6 +142,7 @@ impl Default for RtParams {
             min_operations: 0,
             spin_ns: 50_000,
             threads: crate::model::allowed_cpus().len(),
+            fit: super::Fit::default(),
             costs: Costs::default(),
             coupling: None,
         }

@@ -138,6 +138,9 @@ pub struct Report {
     pub threads: usize,
     pub scheduling: Scheduling,
     pub costs_measured: CostsMeasured,
+    /// What the start-up fit measured and chose (`null` with
+    /// `realtime.fit: Off`; `src/rt/fit.rs`).
+    pub fit: Option<super::FitReport>,
     /// What the shared-memory ports did (`null` without them).
     pub ipc: Option<super::OutletCounts>,
     /// The invariants at the end (`null` until [`Sim::invariants`] has
@@ -230,6 +233,7 @@ impl Sim {
             state_hash: format!("{:016x}", self.state_hash()),
             threads: self.threads(),
             scheduling,
+            fit: self.fit.clone(),
             ipc: self.outlet_counts,
             invariants: None,
             costs_measured: CostsMeasured {

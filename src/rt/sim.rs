@@ -82,17 +82,29 @@ pub struct Sim {
     pub(crate) scene_name: String,
     /// What the run's outlet did, when it had one that counts.
     pub outlet_counts: Option<super::OutletCounts>,
+    /// What the start-up fit measured and chose.
+    pub(super) fit: Option<super::fit::FitReport>,
 }
 
 impl Sim {
     /// Builds the layout and the model of `scene` (a `&config::Scene`
-    /// will do), the cutter and every buffer the loop uses; returns the
-    /// loop and the senders of its input channels.
+    /// will do), the cutter and every buffer the loop uses, and fits the
+    /// loop to the machine as the scene's `realtime.fit` says (measures a
+    /// step; with [`Fit::Resolution`](super::Fit::Resolution) may rebuild
+    /// at a coarser voxel size: `src/rt/fit.rs`, [`Sim::fit`]); returns
+    /// the loop and the senders of its input channels.
     pub fn new<'a>(
         scene: impl Into<SimScene<'a>>,
         opts: SimOptions,
     ) -> Result<(Sim, Controls), super::SimError> {
-        let scene = scene.into();
+        super::fit::fitted(scene.into(), opts)
+    }
+
+    /// [`Sim::new`] without the fit.
+    pub(super) fn build(
+        scene: SimScene<'_>,
+        opts: SimOptions,
+    ) -> Result<(Sim, Controls), super::SimError> {
         let bo = &scene.layout;
         let l = if opts.voxel_model {
             layout::build_voxel_model(scene.grid, bo)
@@ -161,6 +173,7 @@ impl Sim {
             voxel_model: opts.voxel_model,
             scene_name: scene.name.to_string(),
             outlet_counts: None,
+            fit: None,
             params,
         };
         Ok((sim, controls))

@@ -132,6 +132,41 @@ impl VoxelGrid {
         self.cells.iter().filter(|&&c| c != EMPTY).count()
     }
 
+    /// The same volume at `factor` times the voxel size (`factor >= 1`):
+    /// the same physical extent, `ceil(dims / factor)` voxels a side, each
+    /// taking the code of the voxel of this grid its centre lies in. Works
+    /// for any grid, however it was made (shapes, a scan, a mesh); material
+    /// regions come along in the codes; a coarse voxel whose centre is
+    /// past this grid's edge is empty. The tissue's extent on each axis
+    /// stays within half a coarse voxel of this grid's.
+    pub fn resampled(&self, factor: f64) -> VoxelGrid {
+        assert!(
+            factor.is_finite() && factor >= 1.0,
+            "resampling factor {factor}"
+        );
+        let dims = self
+            .dims
+            .map(|d| ((d as f64 / factor - 1e-9).ceil() as u32).max(1));
+        let mut g = VoxelGrid::new(dims, self.voxel_size * factor);
+        // The voxel of this grid a coarse voxel's centre lies in (`None`
+        // past this grid's edge: empty).
+        let from = |i: u32, a: usize| -> Option<u32> {
+            let x = ((i as f64 + 0.5) * factor).floor() as u32;
+            (x < self.dims[a]).then_some(x)
+        };
+        for k in 0..dims[2] {
+            let Some(ok) = from(k, 2) else { continue };
+            for j in 0..dims[1] {
+                let Some(oj) = from(j, 1) else { continue };
+                for i in 0..dims[0] {
+                    let Some(oi) = from(i, 0) else { continue };
+                    g.set([i, j, k], self.cells[self.index([oi, oj, ok])]);
+                }
+            }
+        }
+        g
+    }
+
     /// Applies `f` to the code of every voxel whose centre lies in `shape`.
     pub fn paint(&mut self, shape: &Shape, mut f: impl FnMut(u8) -> u8) {
         let Some((lo, hi)) = shape.voxel_bounds(self.dims) else {
@@ -164,6 +199,46 @@ mod tests {
         let v = g.occupied_count() as f64;
         let exact = 4.0 / 3.0 * std::f64::consts::PI * 32f64.powi(3);
         assert!((v / exact - 1.0).abs() < 0.01, "{v} vs {exact}");
+    }
+
+    #[test]
+    fn resampling_keeps_the_extent_and_the_codes() {
+        // A 40 × 32 × 16 slab of material 0 with a region of material 1
+        // in its top half.
+        let mut g = VoxelGrid::full([40, 32, 16], 1e-3);
+        g.paint(
+            &Shape::Box {
+                min: [0.0, 0.0, 8.0],
+                max: [40.0, 32.0, 16.0],
+            },
+            |_| 2,
+        );
+        let h = g.resampled(2.0);
+        assert_eq!(h.dims(), [20, 16, 8]);
+        assert_eq!(h.voxel_size(), 2e-3);
+        assert_eq!(h.occupied_count(), 20 * 16 * 8);
+        assert_eq!(h.material_at([0, 0, 3]), Some(0));
+        assert_eq!(h.material_at([0, 0, 4]), Some(1));
+        for f in [1.25, 1.5, 3.0] {
+            let h = g.resampled(f);
+            let d = h.dims();
+            // The last tissue voxel on each axis through the grid's
+            // first row: the extent is within half a coarse voxel.
+            for (a, n) in [(0, 40.0), (1, 32.0), (2, 16.0)] {
+                let last = (0..d[a] as i64)
+                    .filter(|&x| {
+                        let mut p = [0i64; 3];
+                        p[a] = x;
+                        h.occupied(p)
+                    })
+                    .max()
+                    .unwrap();
+                let extent = (last + 1) as f64 * f;
+                assert!((extent - n).abs() <= f / 2.0, "×{f} axis {a}: {extent} mm");
+            }
+        }
+        assert_eq!(g.resampled(1.5).dims(), [27, 22, 11]);
+        assert_eq!(g.resampled(1.0), g);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! `grm run [SCENE] [--trajectory FILE] [--ticks N | --seconds S]
 //! [--report FILE.json] [--clock real|virtual] [--record FILE]
-//! [--max-misses N] [--max-miss-share F]`: the
+//! [--max-misses N] [--max-miss-share F] [--fit off|report|resolution]`: the
 //! real-time loop on a thread of its own. With no scene, the embedded
 //! demo: a scalpel pressing into a tissue block and cutting a flap.
 
@@ -73,6 +73,12 @@ pub struct Args {
     /// the results are the same on any number).
     #[arg(long)]
     threads: Option<u64>,
+    /// Override the scene's start-up fit (`realtime.fit`): `off` (no
+    /// measurement), `report` (measure a step and say whether it fits its
+    /// share of the budget) or `resolution` (also coarsen the voxels, and
+    /// choose the threads, until it fits).
+    #[arg(long, value_parser = ["off", "report", "resolution"])]
+    fit: Option<String>,
     /// Publish to and take inputs from shared memory (iceoryx2), under
     /// the scene's name as prefix (docs/ipc.md).
     #[arg(long)]
@@ -233,6 +239,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.threads {
         scene.realtime.threads = bounds::THREADS.flag("--threads", n)? as usize;
     }
+    if let Some(f) = &args.fit {
+        scene.realtime.fit = match f.as_str() {
+            "off" => rt::Fit::Off,
+            "report" => rt::Fit::Report,
+            _ => rt::Fit::Resolution,
+        };
+    }
     let clock = if args.clock == "virtual" {
         ClockKind::Virtual
     } else {
@@ -294,6 +307,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         sim.threads(),
         t0.elapsed().as_secs_f64()
     );
+    if let Some(f) = sim.fit() {
+        eprintln!("{}", f.summary);
+    }
     let recorder = match &args.record {
         Some(path) => {
             let r = record::Recorder::start(
@@ -307,6 +323,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     clock: clock.name().into(),
                     rate_hz: sim.params().rate_hz,
                     time_scale: sim.params().time_scale,
+                    voxel_scale: sim.fit().map_or(1.0, |f| f.chosen.voxel_scale),
                 },
             )?;
             sim.record_to(r.events.clone());

@@ -103,6 +103,7 @@ pub(super) fn rt_params(
         min_operations,
         spin_ns: (spin_us * 1e3).round() as u64,
         threads,
+        fit: r.fit,
         costs,
         coupling: None,
     })

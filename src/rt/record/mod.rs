@@ -15,6 +15,7 @@
 //! clock <real|virtual>
 //! rate_hz <hz>
 //! time_scale <x>
+//! voxel_scale <x>         # only when the start-up fit coarsened the voxels (1 < x <= 3)
 //! c <tick> <command>      # a command consumed at the start of the tick
 //! t <tick> <substeps> <faces> <ops> <paused 0|1> <mode|-> <px> <py> <pz> <qw> <qx> <qy> <qz>
 //! end <ticks> <state_hash hex> <events dropped>
@@ -94,6 +95,10 @@ pub struct Header {
     pub clock: String,
     pub rate_hz: f64,
     pub time_scale: f64,
+    /// The multiple of the scene's voxel size the loop ran at (1: the
+    /// scene's; `realtime.fit: Resolution` may coarsen it). Replay builds
+    /// its loop at it (`rt::Sim::at_voxel_scale`).
+    pub voxel_scale: f64,
 }
 
 /// Room for events between the loop and the writer thread.

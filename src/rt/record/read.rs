@@ -10,6 +10,9 @@ use crate::cut::ToolMode;
 use crate::model::ToolShape;
 use crate::rt::input::{Command, Pose};
 
+/// A fitted run's voxel scale: the range of `rt::VOXEL_LADDER`.
+const VOXEL_SCALE: Reals = Reals::closed(1.0, 3.0);
+
 /// Lines of a recording with their numbers, for errors that name them.
 struct Lines<'a> {
     file: &'a Path,
@@ -100,7 +103,7 @@ pub fn read(path: &Path) -> Result<Recording, ReadError> {
         lines: std::io::BufReader::new(f).lines().enumerate(),
         at: 0,
     };
-    let header = read_header(&mut r)?;
+    let mut header = read_header(&mut r)?;
     let mut events = Vec::new();
     let mut end = None;
     let mut ticks = 0u64;
@@ -121,6 +124,12 @@ pub fn read(path: &Path) -> Result<Recording, ReadError> {
             next: ticks,
         };
         match w.as_slice() {
+            ["voxel_scale", x] if events.is_empty() && header.voxel_scale == 1.0 => {
+                let x: f64 = x.parse().map_err(|_| bad())?;
+                header.voxel_scale = VOXEL_SCALE
+                    .check("`voxel_scale`", x)
+                    .map_err(|e| r.out_of_bounds(e))?;
+            }
             ["c", t, c] => {
                 let t: u64 = t.parse().map_err(|_| bad())?;
                 if t != ticks {
@@ -232,6 +241,7 @@ fn read_header(r: &mut Lines) -> Result<Header, ReadError> {
         clock,
         rate_hz,
         time_scale,
+        voxel_scale: 1.0,
     })
 }
 

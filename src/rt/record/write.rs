@@ -73,7 +73,11 @@ fn write_header(w: &mut impl Write, header: &Header) -> std::io::Result<()> {
     }
     writeln!(w, "clock {}", header.clock)?;
     writeln!(w, "rate_hz {:?}", header.rate_hz)?;
-    writeln!(w, "time_scale {:?}", header.time_scale)
+    writeln!(w, "time_scale {:?}", header.time_scale)?;
+    if header.voxel_scale != 1.0 {
+        writeln!(w, "voxel_scale {:?}", header.voxel_scale)?;
+    }
+    Ok(())
 }
 
 fn mode_name(m: ToolMode) -> &'static str {

@@ -176,6 +176,8 @@ fn build(setup: &Setup, sc: &Scene, e: f64, voxel: bool) -> anyhow::Result<(Sim,
         },
         realtime: RtParams {
             rate_hz: setup.rate_hz,
+            // The cases check the model, not the machine.
+            fit: grm::rt::Fit::Off,
             ..RtParams::default()
         },
     };
