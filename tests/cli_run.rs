@@ -63,11 +63,29 @@ fn the_report_has_exactly_the_documented_keys() {
         "threads",
         "scheduling",
         "costs_measured",
+        "fit",
         "ipc",
         "invariants",
     ];
     expected.sort_unstable();
     assert_eq!(keys(&v), expected);
+    assert_eq!(
+        keys(&v["fit"]),
+        [
+            "chosen", "measured", "mode", "scene", "share_us", "substeps", "summary", "tried"
+        ]
+    );
+    assert_eq!(
+        keys(&v["fit"]["chosen"]),
+        [
+            "elements",
+            "fits",
+            "step_us",
+            "threads",
+            "voxel_scale",
+            "voxel_size_mm"
+        ]
+    );
     assert_eq!(
         keys(&v["tick_us"]),
         ["max", "mean", "p50", "p90", "p99", "p999"]

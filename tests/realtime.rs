@@ -318,7 +318,9 @@ fn record_run(
             clock: clock.name().into(),
             rate_hz: s.realtime.rate_hz,
             time_scale: s.realtime.time_scale,
-            voxel_scale: 1.0,
+            // What the start-up fit chose (on the real clock the demo's
+            // `fit: Resolution` may coarsen its voxels).
+            voxel_scale: sim.fit().map_or(1.0, |f| f.chosen.voxel_scale),
         },
     )
     .unwrap();
@@ -360,7 +362,15 @@ fn record_run(
 
 fn replay(s: &Scene, path: &Path) -> Report {
     let rec = record::read(path).unwrap();
-    let (mut sim, _c) = virtual_sim(s, None);
+    // As `grm replay` builds it: at the recorded voxel scale, not fitted
+    // again.
+    let mut s = s.clone();
+    s.realtime.fit = rt::Fit::Off;
+    let opts = SimOptions {
+        clock: ClockKind::Virtual,
+        ..SimOptions::default()
+    };
+    let (mut sim, _c) = Sim::at_voxel_scale(&s, opts, rec.header.voxel_scale).unwrap();
     sim.set_shape(rec.header.shape);
     let (_sim, r) = rt::replay(sim, &rec).unwrap();
     let (ticks, hash, dropped) = rec.end;

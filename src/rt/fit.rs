@@ -31,8 +31,9 @@ pub enum Fit {
     #[default]
     Report,
     /// Measure, and when the step does not fit, rebuild the tissue at the
-    /// finest voxel size of [`VOXEL_LADDER`] (and the thread count, of
-    /// 1 to the CPUs the process may use) whose step fits.
+    /// finest voxel size of [`VOXEL_LADDER`] whose step fits, on the
+    /// fewest threads (of 1 to the CPUs the process may use) that fit
+    /// there; the coarsest when none does.
     Resolution,
 }
 
