@@ -144,6 +144,9 @@ pub struct Report {
     /// What tool 0's virtual coupling did: its passivity controller, its
     /// clamp and its ramps (`null` without `tool.coupling`).
     pub coupling: Option<super::CouplingTotals>,
+    /// What the start-up fit measured and chose (`null` with
+    /// `realtime.fit: Off`; `src/rt/fit.rs`).
+    pub fit: Option<super::FitReport>,
     /// What the shared-memory ports did (`null` without them).
     pub ipc: Option<super::OutletCounts>,
     /// The invariants at the end (`null` until [`Sim::invariants`] has
@@ -238,6 +241,7 @@ impl Sim {
             threads: self.threads(),
             scheduling,
             coupling: self.coupling().map(|c| c.totals),
+            fit: self.fit.clone(),
             ipc: self.outlet_counts,
             invariants: None,
             costs_measured: CostsMeasured {
