@@ -91,9 +91,12 @@ fn the_column_sags_as_its_modulus_says_at_1_khz() {
         assert!(m.critical_timestep() < 0.3e-3);
         let (s, _) = run(&m, 1500);
         let ratio = analytic_sag(50_000.0, 0.1) / top_sag(&m, &s);
-        // The GRM's coarse elements are stiffer than a voxel's (the force
-        // model shows it too: 0.398 against 0.333, `docs/model.md`).
-        let within = if voxel { 0.85..=1.15 } else { 0.85..=1.25 };
+        // The GRM's coarse elements hold E as a voxel does: the
+        // isotropic-affine term (before it they were stiffer, 1.14 here).
+        let within = 0.85..=1.15;
+        if !voxel {
+            assert!(m.anisotropic_elements() > 0);
+        }
         assert!(
             within.contains(&ratio),
             "effective over configured E {ratio} (voxel model: {voxel})"

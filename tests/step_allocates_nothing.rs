@@ -106,6 +106,10 @@ fn an_implicit_step_allocates_nothing() {
         poisson: Some(0.45),
         ..p
     });
+    assert!(
+        m.anisotropic_elements() > 0,
+        "the isotropic-affine term has elements to work on"
+    );
     let mut clock = WallClock::default();
     counting::assert_the_counter_counts();
     let (mut contacts, mut iterations) = (0, 0);

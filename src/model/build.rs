@@ -279,6 +279,8 @@ impl Model {
             offset: vec![0; slot_cap * 3 * LANES],
             centre: vec![0.0; batch_cap * 3 * LANES],
             arest: vec![0.0; batch_cap * 6 * LANES],
+            arest_inv: vec![0.0; batch_cap * 9 * LANES],
+            anisotropic: vec![false; batch_cap * LANES],
             stiffness: vec![0.0; batch_cap * LANES],
             poisson: vec![0.0; batch_cap * LANES],
             element_mass: vec![0.0; batch_cap * LANES],
@@ -432,6 +434,11 @@ impl Model {
         m.inc_room = m.inc_end.clone();
         m.inc_start = count;
         m.inc = inc;
+        for b in 0..batch_cap {
+            for l in 0..LANES {
+                super::implicit::refresh_lane(&mut m, b, l);
+            }
+        }
         m.set_params(params);
         Ok(m)
     }

@@ -189,6 +189,7 @@ impl Model {
         for d in 0..6 {
             self.arest[(b * 6 + d) * LANES + l] = if d < 3 { 1.0 } else { 0.0 };
         }
+        super::implicit::refresh_lane(self, b, l);
         self.stiffness[bl] = 0.0;
         self.poisson[bl] = 0.0;
         self.element_mass[bl] = 0.0;
@@ -361,6 +362,7 @@ impl Model {
         for d in 0..6 {
             self.arest[(b * 6 + d) * LANES + l] = a[d] as f32;
         }
+        super::implicit::refresh_lane(self, b, l);
         let k = el.material.voxel_stiffness(h) * 6.0 * el.voxels as f64 / spread;
         self.stiffness[bl] = k as f32;
         self.poisson[bl] = el.material.poisson as f32;

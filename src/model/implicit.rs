@@ -105,6 +105,39 @@ fn arest_inverse(model: &Model, b: usize, l: usize) -> Option<[f32; 9]> {
     Some([c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5]].map(|x| (x * i) as f32))
 }
 
+/// The precomputed `Arest⁻¹` of lane `l` of batch `b` (row-major), or
+/// `None` when the element is flat ([`arest_inverse`]).
+fn lane_inverse(model: &Model, b: usize, l: usize) -> Option<[f32; 9]> {
+    let m: [f32; 9] = std::array::from_fn(|k| model.arest_inv[(b * 9 + k) * L + l]);
+    (m[0] != 0.0).then_some(m)
+}
+
+/// How far from isotropic `μ Arest⁻¹` may be (largest entry of
+/// `I − μ Arest⁻¹`, `μ = tr(Arest) / 3`) for an element to count as
+/// isotropic: a cube of 8 corners, or of every vertex of a full lattice,
+/// is exactly so; rounding of `Arest` in `f32` is far below this.
+const ISOTROPIC: f32 = 1e-4;
+
+/// Recomputes lane `l` of batch `b`'s `Arest⁻¹` and whether it is
+/// anisotropic, from `Model::arest`: called wherever that is written
+/// (the model's build, a made element, a vacated lane).
+pub(crate) fn refresh_lane(model: &mut Model, b: usize, l: usize) {
+    let inv = arest_inverse(model, b, l);
+    let m = inv.unwrap_or([0.0; 9]);
+    for k in 0..9 {
+        model.arest_inv[(b * 9 + k) * L + l] = m[k];
+    }
+    let mu = (0..3)
+        .map(|d| model.arest[(b * 6 + d) * L + l])
+        .sum::<f32>()
+        / 3.0;
+    model.anisotropic[b * L + l] = inv.is_some()
+        && (0..9).any(|k| {
+            let id = if k % 4 == 0 { 1.0 } else { 0.0 };
+            (id - mu * m[k]).abs() > ISOTROPIC
+        });
+}
+
 fn mat_vec(m: &[f32; 9], v: [f32; 3]) -> [f32; 3] {
     [0, 1, 2].map(|r| m[r * 3] * v[0] + m[r * 3 + 1] * v[1] + m[r * 3 + 2] * v[2])
 }
@@ -141,7 +174,7 @@ fn diagonal(model: &Model, ws: &mut Workspace) {
             let mut d = model.scale[bl] * (1.0 - 1.0 / n as f32);
             if with_volume
                 && nu(model, bl) > 0.0
-                && let Some(m) = arest_inverse(model, b, l)
+                && let Some(m) = lane_inverse(model, b, l)
             {
                 let (mut most, mut sum) = (0f32, 0f32);
                 for i in 0..n {
@@ -160,10 +193,152 @@ fn diagonal(model: &Model, ws: &mut Workspace) {
         for &o in &model.inc[model.inc_start[v] as usize..model.inc_end[v] as usize] {
             let slot = o as usize / (3 * L);
             let lane = o as usize % (3 * L);
-            d += ws.lane_diag[model.slot_batch[slot] as usize * L + lane];
+            let b = model.slot_batch[slot] as usize;
+            d += ws.lane_diag[b * L + lane];
+            if model.anisotropic[b * L + lane] {
+                d += affine_diagonal(model, b, slot - model.batches[b].slot0 as usize, lane);
+            }
         }
         ws.diag[v] = d;
     }
+}
+
+/// What the isotropic-affine term adds to vertex `i`'s Hessian diagonal
+/// in lane `l` of batch `b`: the affine part's `s μ |Arest⁻¹ R0_i|²`
+/// where the shape matching had `s R0_iᵀ Arest⁻¹ R0_i`, when larger, so
+/// that `D` still bounds the Hessian's row and Jacobi converges.
+fn affine_diagonal(model: &Model, b: usize, i: usize, l: usize) -> f32 {
+    let Some(m) = lane_inverse(model, b, l) else {
+        return 0.0;
+    };
+    let r0 = rest(model, b, i, l);
+    let mr = mat_vec(&m, r0);
+    let mu = (0..3)
+        .map(|d| model.arest[(b * 6 + d) * L + l])
+        .sum::<f32>()
+        / 3.0;
+    let was = r0[0] * mr[0] + r0[1] * mr[1] + r0[2] * mr[2];
+    let is = mu * (mr[0] * mr[0] + mr[1] * mr[1] + mr[2] * mr[2]);
+    model.scale[b * L + l] * (is - was).max(0.0)
+}
+
+/// The isotropic-affine term: for every anisotropic element, turns the
+/// affine part of eq. 1's energy isotropic. Split at rest-offset moment
+/// `M = Σ R0 R0ᵀ`, eq. 1's energy is
+/// `½ s (tr((F − R) M (F − R)ᵀ) + Σ |n_i|²)`, `F = A M⁻¹` the element's
+/// least-squares deformation gradient and `n_i = x_i − x̄ − F R0_i` what
+/// no affine map gives; an anisotropic `M` (hanging vertices on some
+/// faces only, a partial or elongated block) makes the element stiffer
+/// along its long moments and softer across them. This replaces the
+/// affine part by `½ s μ |F − R*|²`, `μ = tr(M) / 3`, `R*` the rotation of
+/// `F`: the energy of an isotropic element with the same `k_e`, the
+/// non-affine part unchanged. Added to the forces phase (a) wrote
+/// (`s (g_i − x_i)`, with the rotation `R` of `A`), per vertex:
+/// `s ((F − R) − μ (F − R*) M⁻¹) R0_i`, which sums to zero. Isotropic
+/// elements (every voxel) have none: their forces are eq. 1's. `R*` is
+/// found by the same fixed point as phase (a)'s, warm-started from
+/// `ws.affine_q`. Returns the element lanes done.
+fn isotropic_affine(model: &Model, state: &State, ws: &mut Workspace) -> usize {
+    let iters = model.params.rotation_iterations.max(1);
+    let mut lanes = 0;
+    for (b, batch) in model.batches.iter().enumerate() {
+        let n = batch.n as usize;
+        let s0 = batch.slot0 as usize;
+        for l in 0..L {
+            let bl = b * L + l;
+            if !model.anisotropic[bl] || model.lane_element[bl] == u32::MAX {
+                continue;
+            }
+            let Some(m) = lane_inverse(model, b, l) else {
+                continue;
+            };
+            lanes += 1;
+            let ar = |d: usize| model.arest[(b * 6 + d) * L + l];
+            let mu = (ar(0) + ar(1) + ar(2)) / 3.0;
+            // A = M + Σ u R0ᵀ (Σ R0 = 0).
+            let mut a = [
+                ar(0),
+                ar(3),
+                ar(4),
+                ar(3),
+                ar(1),
+                ar(5),
+                ar(4),
+                ar(5),
+                ar(2),
+            ];
+            for i in 0..n {
+                let v = model.idx[(s0 + i) * L + l] as usize;
+                let r0 = rest(model, b, i, l);
+                for row in 0..3 {
+                    for col in 0..3 {
+                        a[row * 3 + col] += state.u[row][v] * r0[col];
+                    }
+                }
+            }
+            let f = mat_mul(&a, &m);
+            let mut q = [0, 1, 2, 3].map(|c| ws.affine_q[(b * 4 + c) * L + l]);
+            let rs = polar(&f, &mut q, iters);
+            for c in 0..4 {
+                ws.affine_q[(b * 4 + c) * L + l] = q[c];
+            }
+            let rk = quat_matrix([0, 1, 2, 3].map(|c| state.q[(b * 4 + c) * L + l]));
+            // C = (F − R) − μ (F − R*) M⁻¹.
+            let mut fr = f;
+            for k in 0..9 {
+                fr[k] -= rs[k];
+            }
+            let frm = mat_mul(&fr, &m);
+            let c: [f32; 9] = std::array::from_fn(|k| (f[k] - rk[k]) - mu * frm[k]);
+            let s = model.scale[bl];
+            for i in 0..n {
+                let g = mat_vec(&c, rest(model, b, i, l));
+                for k in 0..3 {
+                    ws.out[((s0 + i) * 3 + k) * L + l] += s * g[k];
+                }
+            }
+        }
+    }
+    lanes
+}
+
+fn mat_mul(x: &[f32; 9], y: &[f32; 9]) -> [f32; 9] {
+    std::array::from_fn(|k| {
+        let (r, c) = (k / 3, k % 3);
+        (0..3).map(|j| x[r * 3 + j] * y[j * 3 + c]).sum()
+    })
+}
+
+/// The rotational part of `a` by phase (a)'s fixed point (turn by
+/// `Σ_k R_k × a_k / |Σ_k R_k · a_k|`, applied as the unit quaternion
+/// `(1, ω/2)` normalised), `iters` turns from the warm start `q`, which
+/// receives the result.
+fn polar(a: &[f32; 9], q: &mut [f32; 4], iters: u32) -> [f32; 9] {
+    let mut r = quat_matrix(*q);
+    for _ in 0..iters {
+        let (mut w, mut dot) = ([0f32; 3], 0f32);
+        for k in 0..3 {
+            let p = [r[k], r[3 + k], r[6 + k]];
+            let s = [a[k], a[3 + k], a[6 + k]];
+            w[0] += p[1] * s[2] - p[2] * s[1];
+            w[1] += p[2] * s[0] - p[0] * s[2];
+            w[2] += p[0] * s[1] - p[1] * s[0];
+            dot += p[0] * s[0] + p[1] * s[1] + p[2] * s[2];
+        }
+        let f = 0.5 / (dot.abs() + 1e-30);
+        let [hx, hy, hz] = w.map(|x| x * f);
+        let [qw, x, y, z] = *q;
+        let n = [
+            qw - hx * x - hy * y - hz * z,
+            x + hx * qw + (hy * z - hz * y),
+            y + hy * qw + (hz * x - hx * z),
+            z + hz * qw + (hx * y - hy * x),
+        ];
+        let inv = 1.0 / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]).sqrt();
+        *q = n.map(|x| x * inv);
+        r = quat_matrix(*q);
+    }
+    r
 }
 
 /// Adds each element's volume force `−κ_e e_v R Arest⁻¹ R0_i`,
@@ -180,7 +355,7 @@ fn volume(model: &Model, state: &State, ws: &mut Workspace) -> usize {
             if model.lane_element[bl] == u32::MAX || nu(model, bl) <= 0.0 {
                 continue;
             }
-            let Some(m) = arest_inverse(model, b, l) else {
+            let Some(m) = lane_inverse(model, b, l) else {
                 continue;
             };
             lanes += 1;
@@ -291,6 +466,7 @@ pub(crate) fn solve(
     for k in 0..iterations.max(1) {
         let t0 = clock.now_ns();
         r.work.elastic += kernels::elastic_batches(model, state, ws, 0..model.batches.len()) as u64;
+        r.work.elastic += isotropic_affine(model, state, ws) as u64;
         if with_volume {
             r.work.elastic += volume(model, state, ws) as u64;
         }

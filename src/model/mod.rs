@@ -146,6 +146,16 @@ pub struct Model {
     pub(crate) centre: Vec<f32>,
     /// Per batch, 6 components (xx yy zz xy xz yz) and lane: `Σ R0 R0ᵀ`.
     pub(crate) arest: Vec<f32>,
+    /// Per batch, 9 components (row-major) and lane: `Arest⁻¹`, all zero
+    /// for an element flat at rest (fewer than four vertices off a
+    /// plane). Kept by [`implicit::refresh_lane`] wherever `arest` is
+    /// written; the implicit mode's volume and isotropic-affine terms use
+    /// it.
+    pub(crate) arest_inv: Vec<f32>,
+    /// Per batch and lane: `Σ R0 R0ᵀ` is not isotropic (a coarse element
+    /// with hanging vertices on some faces only, or a partial block), so
+    /// the implicit mode's isotropic-affine term applies to it.
+    pub(crate) anisotropic: Vec<bool>,
     /// Per batch and lane: size-scaled stiffness `k_e`, N/m.
     pub(crate) stiffness: Vec<f32>,
     /// Per batch and lane: the material's Poisson ratio ν (0 for
@@ -202,6 +212,11 @@ pub struct Workspace {
     /// N/m; per batch and lane, an element's share of it.
     pub(crate) diag: Vec<f32>,
     pub(crate) lane_diag: Vec<f32>,
+    /// [`Mode::Implicit`] only, per batch, component (w x y z) and lane:
+    /// the rotation of an anisotropic element's least-squares deformation
+    /// gradient `F = A Arest⁻¹` (the isotropic-affine term's), warm start
+    /// of the next iteration.
+    pub(crate) affine_q: Vec<f32>,
     /// The threads a step runs on (shared by clones of the workspace).
     pub(crate) pool: std::sync::Arc<Pool>,
     /// Per chunk of tiles in phase (e): its feedback and vertices tested.
@@ -212,6 +227,15 @@ impl Model {
     /// Number of elements.
     pub fn element_count(&self) -> usize {
         self.elements
+    }
+    /// Elements whose `Σ R0 R0ᵀ` is not isotropic (coarse elements with
+    /// hanging vertices on some faces only, partial blocks): those the
+    /// implicit mode's isotropic-affine term applies to (`docs/model.md`,
+    /// "The implicit mode"). None in the voxel model.
+    pub fn anisotropic_elements(&self) -> usize {
+        (0..self.batches.len() * LANES)
+            .filter(|&bl| self.anisotropic[bl] && self.lane_element[bl] != u32::MAX)
+            .count()
     }
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
@@ -409,6 +433,13 @@ impl Workspace {
             previous: per_vertex(),
             diag: vec![0.0; model.nv_cap],
             lane_diag: vec![0.0; model.batch_cap * LANES],
+            affine_q: {
+                let mut q = vec![0f32; model.batch_cap * 4 * LANES];
+                for b in 0..model.batch_cap {
+                    q[b * 4 * LANES..b * 4 * LANES + LANES].fill(1.0);
+                }
+                q
+            },
             pool: std::sync::Arc::new(Pool::new(1)),
             partial: vec![Default::default(); kernels::collision_chunks(model)],
         }

@@ -131,6 +131,9 @@ pub struct Outcome {
     pub timestep_s: f64,
     pub critical_step_s: f64,
     pub elements: usize,
+    /// Elements the implicit mode's isotropic-affine term applies to
+    /// (`Model::anisotropic_elements`; 0 in the voxel model).
+    pub anisotropic_elements: usize,
     pub vertices: usize,
     pub geometry: serde_json::Value,
 }
@@ -349,6 +352,7 @@ pub fn run(
         timestep_s: sim_timestep(&m.sim),
         critical_step_s: model(&m.sim).critical_timestep(),
         elements: model(&m.sim).element_count(),
+        anisotropic_elements: model(&m.sim).anisotropic_elements(),
         vertices: model(&m.sim).vertex_count(),
         geometry: m.geometry,
     })
