@@ -203,10 +203,11 @@ fn diagonal(model: &Model, ws: &mut Workspace) {
     }
 }
 
-/// What the isotropic-affine term adds to vertex `i`'s Hessian diagonal
-/// in lane `l` of batch `b`: the affine part's `s μ |Arest⁻¹ R0_i|²`
-/// where the shape matching had `s R0_iᵀ Arest⁻¹ R0_i`, when larger, so
-/// that `D` still bounds the Hessian's row and Jacobi converges.
+/// What the isotropic-affine term adds to vertex `i`'s Jacobi diagonal
+/// in lane `l` of batch `b`: Gershgorin's row bound of its affine part,
+/// so that `D` still bounds the Hessian's row and Jacobi converges (the
+/// diagonal alone, `s μ |Arest⁻¹ R0_i|²`, let a 50 kPa Hertz block
+/// diverge).
 fn affine_diagonal(model: &Model, b: usize, i: usize, l: usize) -> f32 {
     let Some(m) = lane_inverse(model, b, l) else {
         return 0.0;
@@ -217,9 +218,14 @@ fn affine_diagonal(model: &Model, b: usize, i: usize, l: usize) -> f32 {
         .map(|d| model.arest[(b * 6 + d) * L + l])
         .sum::<f32>()
         / 3.0;
-    let was = r0[0] * mr[0] + r0[1] * mr[1] + r0[2] * mr[2];
-    let is = mu * (mr[0] * mr[0] + mr[1] * mr[1] + mr[2] * mr[2]);
-    model.scale[b * L + l] * (is - was).max(0.0)
+    // Gershgorin's row of the affine part's Hessian, s μ |M⁻¹ R0_i| Σ_j
+    // |M⁻¹ R0_j|: its Gram matrix of the M⁻¹ R0_j has M⁻¹'s eigenvalues,
+    // up to μ / λ_min(M) times s, which a diagonal alone does not bound.
+    let n = model.batches[b].n as usize;
+    let sum: f32 = (0..n)
+        .map(|j| norm(mat_vec(&m, rest(model, b, j, l))))
+        .sum();
+    model.scale[b * L + l] * mu * norm(mr) * sum
 }
 
 /// The isotropic-affine term: for every anisotropic element, turns the
