@@ -434,6 +434,7 @@ fn a_two_tool_run_replays_to_the_same_state() {
             clock: "virtual".into(),
             rate_hz: scene.realtime.rate_hz,
             time_scale: scene.realtime.time_scale,
+            voxel_scale: sim.fit().map_or(1.0, |f| f.chosen.voxel_scale),
         },
     )
     .unwrap();
