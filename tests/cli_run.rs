@@ -66,6 +66,7 @@ fn the_report_has_exactly_the_documented_keys() {
         "costs_measured",
         "coupling",
         "fit",
+        "material_warning",
         "ipc",
         "invariants",
     ];

@@ -243,6 +243,34 @@ impl Model {
             .filter(|&bl| self.anisotropic[bl] && self.lane_element[bl] != u32::MAX)
             .count()
     }
+    /// In [`Mode::Bounded`], how much of the configured stiffness the
+    /// step holds: `Σ s_e / Σ k_e` over the elements, and how many of
+    /// them are held below their `k_e` by the cap. `None` in the other
+    /// modes ([`Mode::Force`] holds every element's; [`Mode::Implicit`]
+    /// holds it as far as its iterations converge).
+    pub fn stiffness_held(&self) -> Option<(f64, usize)> {
+        let Mode::Bounded { .. } = self.params.mode else {
+            return None;
+        };
+        let (mut held, mut configured, mut capped) = (0f64, 0f64, 0);
+        for bl in 0..self.batches.len() * LANES {
+            if self.lane_element[bl] == u32::MAX {
+                continue;
+            }
+            let (s, k) = (self.scale[bl] as f64, self.stiffness[bl] as f64);
+            held += s;
+            configured += k;
+            capped += (s < k * (1.0 - 1e-6)) as usize;
+        }
+        Some((
+            if configured > 0.0 {
+                held / configured
+            } else {
+                1.0
+            },
+            capped,
+        ))
+    }
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
         self.nv

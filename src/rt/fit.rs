@@ -353,3 +353,56 @@ fn summary(
         )
     }
 }
+
+/// The share of its configured stiffness a bounded step must hold for
+/// the loop not to warn at start-up.
+pub const HELD_SHARE: f64 = 0.9;
+
+impl Sim {
+    /// A start-up warning when the scene's material cannot be held at its
+    /// rate within its budget, saying what would hold it (`grm run`
+    /// prints it after the fit's line; the report's `material_warning`):
+    ///
+    /// - `Bounded` mode holding less than [`HELD_SHARE`] of the
+    ///   configured stiffness (its cap `α m / (n dt²)` is below the
+    ///   element's `k_e`): the implicit mode holds it.
+    /// - `Implicit` mode whose step at the configured iterations does not
+    ///   fit the steps' share of the budget (the fit's measurement; none
+    ///   with `realtime.fit: Off`): the planner will trade iterations
+    ///   down to its floor.
+    pub fn material_warning(&self) -> Option<String> {
+        let model = &self.tissue.model;
+        let rate = self.params.rate_hz;
+        match model.params().mode {
+            model::Mode::Bounded { alpha } => {
+                let (share, capped) = model.stiffness_held()?;
+                (share < HELD_SHARE).then(|| {
+                    format!(
+                        "material: at {rate:.0} Hz the bounded step holds {:.3} % of the configured \
+                         stiffness ({capped} of {} elements capped at α·m/(n·dt²), α {alpha}): the \
+                         tissue is that much softer than its material; `model: (mode: \
+                         Implicit(iterations: 10, rho: 0))` holds it (docs/model.md, \"The implicit mode\")",
+                        share * 100.0,
+                        model.element_count()
+                    )
+                })
+            }
+            model::Mode::Implicit { iterations, .. } => {
+                let fit = self.fit.as_ref()?;
+                let c = &fit.chosen;
+                (!c.fits).then(|| {
+                    let (floor, _) = super::plan::Planner::iteration_bounds_for(iterations);
+                    format!(
+                        "material: at {iterations} iterations a step costs {:.0} µs and {} a tick \
+                         (with the fit's margin of {FIT_MARGIN}) need more than the {:.0} µs the steps \
+                         get: the planner will trade iterations down to {floor}, and the solve will \
+                         stop short of the configured stiffness; fewer iterations, a lower rate or \
+                         `realtime.fit: Resolution` would hold it",
+                        c.step_us, fit.substeps, fit.share_us
+                    )
+                })
+            }
+            model::Mode::Force => None,
+        }
+    }
+}

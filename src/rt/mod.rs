@@ -83,7 +83,7 @@ pub use crate::model::TOOL_CAPACITY;
 pub use clock::{RunClock, monotonic_ns};
 pub use coupling::{Coupling, CouplingParams, CouplingTotals, LATENCY_CAPACITY};
 pub use error::{OutletError, ReplayError, RunError, SimError, ToolShapeError};
-pub use fit::{FIT_MARGIN, Fit, FitReport, FitTrial, VOXEL_LADDER};
+pub use fit::{FIT_MARGIN, Fit, FitReport, FitTrial, HELD_SHARE, VOXEL_LADDER};
 pub use input::{
     COMMAND_CAPACITY, Command, Controls, Inputs, POSE_CAPACITY, Pose, UNIT_TOLERANCE, channels,
 };

@@ -147,6 +147,10 @@ pub struct Report {
     /// What the start-up fit measured and chose (`null` with
     /// `realtime.fit: Off`; `src/rt/fit.rs`).
     pub fit: Option<super::FitReport>,
+    /// The start-up warning when the material cannot be held at the rate
+    /// within the budget, with what would hold it (`null` when it can:
+    /// [`Sim::material_warning`]).
+    pub material_warning: Option<String>,
     /// What the shared-memory ports did (`null` without them).
     pub ipc: Option<super::OutletCounts>,
     /// The invariants at the end (`null` until [`Sim::invariants`] has
@@ -242,6 +246,7 @@ impl Sim {
             scheduling,
             coupling: self.coupling().map(|c| c.totals),
             fit: self.fit.clone(),
+            material_warning: self.material_warning(),
             ipc: self.outlet_counts,
             invariants: None,
             costs_measured: CostsMeasured {

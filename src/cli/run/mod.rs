@@ -310,6 +310,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(f) = sim.fit() {
         eprintln!("{}", f.summary);
     }
+    if let Some(w) = sim.material_warning() {
+        eprintln!("{w}");
+    }
     let recorder = match &args.record {
         Some(path) => {
             let r = record::Recorder::start(
