@@ -38,6 +38,13 @@ pub(crate) fn check_pieces(model: &Model) {
     );
 }
 
+/// Worker `w` of `n`'s piece of a phase, `[bound(w, n), bound(w + 1, n))`
+/// with the last worker's ending at `end`: consecutive, disjoint pieces
+/// in worker order when `bound` grows with `w`.
+fn piece(bound: &impl Fn(usize, usize) -> usize, w: usize, n: usize, end: usize) -> (usize, usize) {
+    (bound(w, n), if w + 1 == n { end } else { bound(w + 1, n) })
+}
+
 /// Phase (a) for batches `range`, split between the workers by slots (the
 /// work of a batch is its vertex count). Returns the element lanes done.
 pub(crate) fn elastic(
@@ -62,11 +69,8 @@ pub(crate) fn elastic(
     let q = Parts::new(&mut state.q);
     let out = Parts::new(&mut ws.out);
     pool.run(&|w, n| {
-        let mine = bound(w, n)..if w + 1 == n {
-            range.end
-        } else {
-            bound(w + 1, n)
-        };
+        let (b0, b1) = piece(&bound, w, n, range.end);
+        let mine = b0..b1;
         let (qs, os) = kernels::batch_spans(model, mine.clone());
         // SAFETY: the workers' batch ranges are consecutive and disjoint
         // (bounds in worker order), and so are their spans: batches hold
@@ -117,14 +121,7 @@ pub(crate) fn elastic_summed(
     let crossing = Parts::new(ws.crossing.as_mut_slice());
     let crossing_len = Parts::new(ws.crossing_len.as_mut_slice());
     pool.run(&|w, n| {
-        let (t0, t1) = (
-            bound(w, n),
-            if w + 1 == n {
-                tiles.len()
-            } else {
-                bound(w + 1, n)
-            },
-        );
+        let (t0, t1) = piece(&bound, w, n, tiles.len());
         if w == 0 {
             workers.store(n, Relaxed);
         }
@@ -193,14 +190,7 @@ pub(crate) fn elastic_summed(
     pool.run(&|w, n| {
         let mut summed = 0;
         for l in (w..lists).step_by(n) {
-            let (t0, t1) = (
-                bound(l, lists),
-                if l + 1 == lists {
-                    tiles.len()
-                } else {
-                    bound(l + 1, lists)
-                },
-            );
+            let (t0, t1) = piece(&bound, l, lists, tiles.len());
             if t0 == t1 {
                 continue;
             }
@@ -252,14 +242,7 @@ pub(crate) fn update(pool: &Pool, model: &Model, state: &mut State, ws: &Workspa
     let tile_u = Parts::new(tile_u.as_mut_slice());
     let force = &ws.force;
     pool.run(&|w, n| {
-        let (t0, t1) = (
-            bound(w, n),
-            if w + 1 == n {
-                tiles.len()
-            } else {
-                bound(w + 1, n)
-            },
-        );
+        let (t0, t1) = piece(&bound, w, n, tiles.len());
         let (v0, v1) = (vertex_bound(model, t0), vertex_bound(model, t1));
         // SAFETY: tile bounds in worker order give consecutive, disjoint
         // tile ranges, and so vertex ranges (tiles hold consecutive
