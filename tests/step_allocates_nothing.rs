@@ -6,6 +6,8 @@
 
 #[path = "common/looped.rs"]
 mod looped;
+#[path = "common/strip.rs"]
+mod strip;
 
 use std::path::Path;
 
@@ -339,23 +341,7 @@ fn the_tick_histogram_records_without_allocating() {
 fn ticks_of_two_tools_publishing_to_shared_memory_allocate_nothing() {
     use grm::ipc::{self, msg};
     use grm::rt::ClockKind;
-    let scene = config::parse(
-        "Scene(
-            volume: (voxel_size: 0.001, dims: (32, 8, 4),
-                     shapes: [Add(Box(min: (0, 0, 0), max: (32, 8, 4)))]),
-            material: (material: \"fat\"),
-            anchors: [Box(min: (0, 0, 0), max: (2, 8, 4))],
-            model: (gravity: (0, 0, 0)),
-            cutting: (tearing: false),
-            tools: [
-                (shape: Sphere(radius: 3), mode: Grasp),
-                (shape: Capsule(radius: 0.3, half_length: 8), mode: Blade),
-            ],
-        )",
-        Path::new("two-tools-strip.ron"),
-        None,
-    )
-    .unwrap();
+    let scene = strip::scene();
     let opts = looped::ipc_options("alloc-two", 0, 512);
     let (mut sim, _controls) = looped::sim_on(&scene, ClockKind::Virtual);
     let mut ports = ipc::Ports::new(&opts, &sim.tissue.model, &sim.tissue.topology).unwrap();

@@ -22,25 +22,9 @@ use grm::model::{Feedback, Tool, ToolMode};
 use grm::rt::{ClockKind, Controls, Outlet, Pose, Scheduling, Sim, SimOptions, TickOut};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-/// A strip 32 × 8 × 4 mm (1 mm voxels) held at x ≤ 2 mm, without
-/// gravity and without tearing (only the blade separates); tool 0 a ball
-/// of 3 mm grasping, tool 1 a capsule blade (radius 0.3 mm, 16 mm long).
-const SCENE: &str = "Scene(
-    volume: (voxel_size: 0.001, dims: (32, 8, 4),
-             shapes: [Add(Box(min: (0, 0, 0), max: (32, 8, 4)))]),
-    material: (material: \"fat\"),
-    anchors: [Box(min: (0, 0, 0), max: (2, 8, 4))],
-    model: (gravity: (0, 0, 0)),
-    cutting: (tearing: false),
-    tools: [
-        (shape: Sphere(radius: 3), mode: Grasp),
-        (shape: Capsule(radius: 0.3, half_length: 8), mode: Blade),
-    ],
-)";
-
-fn scene() -> config::Scene {
-    config::parse(SCENE, Path::new("two-tools-strip.ron"), None).unwrap()
-}
+#[path = "common/strip.rs"]
+mod strip;
+use strip::{SCENE, scene};
 
 /// The grasp's centre at rest: the strip's free end.
 const GRASP_AT: [f32; 3] = [0.028, 0.004, 0.002];
