@@ -670,7 +670,7 @@ pub fn summation(model: &Model, ws: &mut Workspace) -> usize {
 
 /// The summed force of vertex `v`.
 #[inline(always)]
-fn sum_vertex(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
+pub(crate) fn sum_vertex(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
     let (a, b) = (model.inc_start[v] as usize, model.inc_end[v] as usize);
     let (mut x, mut y, mut z) = (0f32, 0f32, 0f32);
     for &o in &model.inc[a..b] {
@@ -694,12 +694,6 @@ fn sum_vertex(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
 /// change), after the batches made by it.
 pub(crate) fn summation_deferred(model: &Model, ws: &mut Workspace) -> usize {
     sum_into(model, ws, model.deferred.iter().map(|&v| v as usize))
-}
-
-/// [`sum_vertex`], for the pool's second pass.
-#[inline(always)]
-pub(crate) fn sum_vertex_pub(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
-    sum_vertex(model, out, v)
 }
 
 /// The summed force of vertex `v` when every incidence is in the slots

@@ -203,7 +203,7 @@ pub(crate) fn elastic_summed(
             let f = unsafe { force.each_ref().map(|f| f.part(v0..v1)) };
             for &v in &cross[v0..v0 + cross_len[l]] {
                 let v = v as usize;
-                let (sum, n) = kernels::sum_vertex_pub(model, out, v);
+                let (sum, n) = kernels::sum_vertex(model, out, v);
                 for c in 0..3 {
                     f[c][v - v0] = sum[c];
                 }

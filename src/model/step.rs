@@ -204,14 +204,12 @@ fn pooled_phases(
     let (lanes, terms) = pooled::elastic_summed(pool, model, state, ws);
     r.work.elastic += lanes;
     r.work.summation += terms;
-    // Fused, the layout's summation is timed with its elements.
-    let t1 = clock.now_ns();
-    let t2 = t1;
+    // Fused, the layout's summation is timed with its elements: (c)
+    // keeps no time of its own here.
     let made = model.static_batches..model.batches.len();
     r.work.elastic += pooled::elastic(pool, model, state, ws, made);
-    let t3 = clock.now_ns();
-    r.ns.elastic += (t1 - t0) + (t3 - t2);
-    r.ns.summation += t2 - t1;
+    let t1 = clock.now_ns();
+    r.ns.elastic += t1 - t0;
 }
 
 /// Phase (e), timed into `r` from `t4`, the clock's last reading: each
