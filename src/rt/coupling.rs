@@ -67,7 +67,7 @@ pub const LATENCY_CAPACITY: usize = 8;
 pub struct CouplingTotals {
     /// Ticks whose force the passivity controller damped.
     pub damped_ticks: u64,
-    /// Energy it took out, J.
+    /// Energy its damping was set to take out, J (the observed deficits).
     pub removed_j: f64,
     /// Ticks whose force was clamped to `max_force`.
     pub clamped_ticks: u64,
