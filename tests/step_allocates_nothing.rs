@@ -69,12 +69,9 @@ fn a_step_on_a_pool_allocates_nothing_on_any_thread() {
     let mut clock = WallClock::default();
     counting::assert_the_counter_counts();
     let mut contacts = 0;
-    let started = std::sync::atomic::AtomicUsize::new(0);
-    pool.run(&|_, _| {
-        counting::start();
-        started.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    });
-    assert_eq!(started.into_inner(), 3, "every worker counts");
+    // Made before counting starts: the threads' counts go in it.
+    let all = std::sync::Mutex::new(Vec::with_capacity(3));
+    on_every_thread(&pool, &|| counting::start());
     for k in 0..200 {
         if k == 100 {
             // Long enough for the helpers to park: the next phase wakes
@@ -85,17 +82,44 @@ fn a_step_on_a_pool_allocates_nothing_on_any_thread() {
             .feedback
             .contacts;
     }
-    let all = std::sync::Mutex::new(Vec::new());
-    pool.run(&|w, _| {
+    on_every_thread(&pool, &|| {
         let n = counting::stop();
-        all.lock().unwrap().push((w, n));
+        all.lock().unwrap().push(n);
     });
     let all = all.into_inner().unwrap();
     assert_eq!(all.len(), 3);
     assert!(contacts > 0, "the tool touched the tissue");
-    for (w, n) in all {
-        assert_eq!(n, Counts::NONE, "worker {w}, in 200 steps");
+    for (w, n) in all.into_iter().enumerate() {
+        assert_eq!(n, Counts::NONE, "thread {w}, in 200 steps");
     }
+}
+
+/// Runs `f` once on each of `pool`'s threads, in one phase: a phase has
+/// several shares per thread and any thread may take any of them, so a
+/// thread's first share runs `f` and then holds it until every thread has
+/// (a thread held so takes no second share before the others have taken
+/// theirs). A thread knows its first share by a thread-local mark, which
+/// allocates nothing.
+fn on_every_thread(pool: &model::Pool, f: &(dyn Fn() + Sync)) {
+    use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering::SeqCst};
+    thread_local! {
+        static MARK: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    }
+    static CALLS: AtomicU64 = AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, SeqCst) + 1;
+    let threads = pool.threads();
+    let ran = AtomicUsize::new(0);
+    pool.run(&|_, _| {
+        if MARK.with(|m| m.replace(call)) == call {
+            return;
+        }
+        f();
+        ran.fetch_add(1, SeqCst);
+        while ran.load(SeqCst) < threads {
+            std::hint::spin_loop();
+        }
+    });
+    assert_eq!(ran.into_inner(), threads, "every thread ran");
 }
 
 #[test]

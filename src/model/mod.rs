@@ -484,7 +484,7 @@ impl Workspace {
     /// Steps with this workspace run on `pool`'s threads (made before the
     /// loop starts: see [`Pool`]). Their results do not change.
     pub fn set_pool(&mut self, pool: std::sync::Arc<Pool>) {
-        self.crossing_len = vec![0; pool.threads()];
+        self.crossing_len = vec![0; pool.shares()];
         self.pool = pool;
     }
 

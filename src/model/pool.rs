@@ -12,8 +12,9 @@
 //! (off its CPU on a busy machine) holds nothing up: the caller takes its
 //! share. Dropping the pool stops and joins the helpers.
 //!
-//! A phase is a `Fn(share, shares)` with one share per thread: it must
-//! split its work by share index into disjoint parts ([`share`]; [`Parts`]
+//! A phase is a `Fn(share, shares)` with [`SHARES_PER_THREAD`] shares
+//! per thread ([`Pool::shares`]): it must split its work by share index
+//! into disjoint parts ([`share`]; [`Parts`]
 //! hands out disjoint pieces of a slice). Which thread runs a share is
 //! not fixed, so what a share computes must depend on its index only.
 //! With one thread there are no helpers and a phase is a plain call.
@@ -28,6 +29,14 @@ use std::time::{Duration, Instant};
 /// How long a helper spins for the next phase before it parks.
 pub const SPIN: Duration = Duration::from_micros(200);
 
+/// Shares of a phase per thread, with more than one thread. With one
+/// share per thread a helper that starts late (woken from its park, or
+/// off its CPU for a moment) leaves the caller to run the helper's whole
+/// half after its own; with four, the caller takes the shares the late
+/// helper has not, and the phase ends within about a share of the work's
+/// even split.
+pub const SHARES_PER_THREAD: usize = 4;
+
 /// Bits of [`Shared::word`] that count shares taken.
 const SHARE_BITS: u32 = 16;
 const SHARE_MASK: u64 = (1 << SHARE_BITS) - 1;
@@ -38,6 +47,8 @@ type Job = &'static (dyn Fn(usize, usize) + Sync);
 /// A pool of `threads − 1` helpers and the caller.
 pub struct Pool {
     threads: usize,
+    /// Shares of a phase ([`Pool::shares`]).
+    shares: usize,
     /// `None` with one thread: nothing to share.
     shared: Option<Arc<Shared>>,
     helpers: Vec<JoinHandle<()>>,
@@ -94,6 +105,7 @@ impl Pool {
         let want = threads.clamp(1, SHARE_MASK as usize);
         let mut pool = Pool {
             threads: 1,
+            shares: 1,
             shared: None,
             helpers: Vec::new(),
             busy: AtomicBool::new(false),
@@ -122,7 +134,8 @@ impl Pool {
         }
         // Published to the helpers by the first phase's word.
         pool.threads = pool.helpers.len() + 1;
-        shared.workers.store(pool.threads, Ordering::Relaxed);
+        pool.shares = pool.threads * SHARES_PER_THREAD;
+        shared.workers.store(pool.shares, Ordering::Relaxed);
         pool.shared = Some(shared);
         pool
     }
@@ -130,6 +143,12 @@ impl Pool {
     /// Threads that work a phase, the caller's included.
     pub fn threads(&self) -> usize {
         self.threads
+    }
+
+    /// Shares of each phase: [`SHARES_PER_THREAD`] per thread, or one
+    /// with one thread.
+    pub fn shares(&self) -> usize {
+        self.shares
     }
 
     /// Pins helper `i` (1-based, as its worker index) to `cpus[i]` where
@@ -173,7 +192,7 @@ impl Pool {
         }
     }
 
-    /// Runs `phase(share, shares)` for every share `0..threads`, on the
+    /// Runs `phase(share, shares)` for every share `0..shares`, on the
     /// pool's threads (the caller's included), and returns when all are
     /// done. Allocates nothing; wakes parked helpers (a system call) only
     /// after they have been idle for [`SPIN`]. When another thread is
@@ -189,7 +208,7 @@ impl Pool {
         if self.busy.swap(true, Ordering::Acquire) {
             return phase(0, 1);
         }
-        let n = self.threads;
+        let n = self.shares;
         let job: &(dyn Fn(usize, usize) + Sync) = phase;
         // SAFETY: the reference is only used by helpers holding a share of
         // this phase: `Wait` below (also on unwinding) returns only when
@@ -444,7 +463,8 @@ mod tests {
                 }
             });
         }
-        assert_eq!(runs.load(Ordering::Relaxed), 3 * 5000);
+        assert_eq!(runs.load(Ordering::Relaxed), pool.shares() * 5000);
+        assert_eq!(pool.shares(), 3 * SHARES_PER_THREAD);
         assert!(data.iter().all(|&x| x == 5000));
     }
 
@@ -463,7 +483,7 @@ mod tests {
         pool.run(&|_, _| {
             ran.fetch_add(1, Ordering::Relaxed);
         });
-        assert_eq!(ran.load(Ordering::Relaxed), 2);
+        assert_eq!(ran.load(Ordering::Relaxed), 2 * SHARES_PER_THREAD);
     }
 
     #[test]

@@ -126,7 +126,7 @@ pub(crate) fn elastic_summed(
             workers.store(n, Relaxed);
         }
         // SAFETY: each worker writes its own count (`crossing_len` has
-        // one per thread of the pool, and `n` is at most that).
+        // one per share of the pool's phases, and `n` is that).
         let len = unsafe { &mut crossing_len.part(w..w + 1)[0] };
         *len = 0;
         if t0 == t1 {
