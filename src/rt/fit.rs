@@ -131,10 +131,20 @@ fn step_us(sim: &Sim, threads: usize) -> f64 {
     for _ in 0..WARM_UP_STEPS {
         step();
     }
+    // Each timed step starts a period after the one before, as the loop's
+    // do: the pool's helpers have parked and the caches have cooled in
+    // between, which a burst of steps back to back does not show.
+    let period = Duration::from_nanos(sim.params.period_ns());
     let mut times = Vec::with_capacity(BURST_MAX_STEPS);
     let t0 = Instant::now();
+    let mut next = t0;
     while times.len() < BURST_MIN_STEPS || (times.len() < BURST_MAX_STEPS && t0.elapsed() < BURST) {
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        }
         let t = Instant::now();
+        next = t + period;
         step();
         times.push(t.elapsed().as_secs_f64() * 1e6);
     }
