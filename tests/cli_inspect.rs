@@ -125,7 +125,17 @@ fn bench_json_has_exactly_the_documented_keys() {
         k.sort();
         k
     };
-    assert_eq!(keys(&v), ["grm", "step_time_ratio", "threads", "voxel"]);
+    assert_eq!(
+        keys(&v),
+        [
+            "grm",
+            "made_elements",
+            "step_time_ratio",
+            "threads",
+            "voxel"
+        ]
+    );
+    assert!(v["made_elements"].is_null(), "no trajectory, no cut");
     let threads = v["threads"].as_array().unwrap();
     assert_eq!(threads.len(), 2);
     for (t, n) in threads.iter().zip([1, 2]) {

@@ -21,6 +21,14 @@
 //! 8,707 elements, `c0c208eb629f5d24`; AVX2/AVX-512 542, 377, 1,477,
 //! 8,748, `e3a3df862227ba43`) are what the old material written in SI
 //! still gives, to the bit (`tests/issue_15_materials_in_si.rs`).
+//!
+//! Re-pinned when made batches began to reuse every vacated lane (issue
+//! 16): the elements' arithmetic is unchanged, but the cost table charges
+//! phase (a) per batch lane, and fewer made batches make a cutting tick
+//! cheaper on the virtual clock, so the planner does more in it. Before:
+//! portable 590 faces, 410 splits, 1,918 operations, 8,864 elements,
+//! `0990a9f083818789`; AVX2/AVX-512 768, 596, 2,017, 8,908,
+//! `5e6e56919293a3f5` (`docs/realtime.md`, "The virtual clock").
 
 use std::path::Path;
 
@@ -36,8 +44,8 @@ type Golden = (u64, u64, u64, u64, usize, &'static str);
 
 fn golden(k: Kernel) -> Golden {
     match k {
-        Kernel::Portable => (0, 590, 410, 1918, 8864, "0990a9f083818789"),
-        Kernel::Avx2Fma | Kernel::Avx512Vl => (0, 768, 596, 2017, 8908, "5e6e56919293a3f5"),
+        Kernel::Portable => (0, 577, 390, 1960, 8868, "da4052262b27ab20"),
+        Kernel::Avx2Fma | Kernel::Avx512Vl => (0, 767, 594, 1987, 8910, "29bc6834a9ba2ebb"),
     }
 }
 

@@ -32,11 +32,16 @@ const CUBE_32_SI: &str = r#"Scene(
 /// The cube-32 scalpel run's (faces, splits, operations, elements, hash)
 /// per kernel with `material: (stiffness: 500.0, damping: 5.0, density:
 /// 1000.0, separation_threshold: 1.0)`, as `tests/golden_state_hash.rs`
-/// pinned them before materials in SI units.
+/// pinned them before materials in SI units, then re-pinned with it when
+/// made batches began to reuse every vacated lane (a cheaper tick on the
+/// virtual clock once the cut has made elements; the arithmetic is the
+/// same). Before that the figures were portable (538, 399, 1424, 8707,
+/// `c0c208eb629f5d24`) and AVX2/AVX-512 (542, 377, 1477, 8748,
+/// `e3a3df862227ba43`), which the old keys gave to the bit.
 fn old_keys_golden(k: Kernel) -> (u64, u64, u64, usize, &'static str) {
     match k {
-        Kernel::Portable => (538, 399, 1424, 8707, "c0c208eb629f5d24"),
-        Kernel::Avx2Fma | Kernel::Avx512Vl => (542, 377, 1477, 8748, "e3a3df862227ba43"),
+        Kernel::Portable => (553, 398, 1461, 8749, "f3963b969f1c3f98"),
+        Kernel::Avx2Fma | Kernel::Avx512Vl => (556, 368, 1486, 8783, "25297fb56f5147a3"),
     }
 }
 

@@ -94,6 +94,55 @@ struct Report {
     voxel: ModelFigures,
     step_time_ratio: f64,
     threads: Vec<ThreadFigures>,
+    /// With a trajectory: phase (a) of the GRM at the end, on its layout's
+    /// batches and on those the cut made, per live element.
+    made_elements: Option<MadeFigures>,
+}
+
+/// Phase (a) per live element on the layout's batches and on the made
+/// ones, timed apart on the model the run ended with (one thread).
+#[derive(Debug, Serialize)]
+struct MadeFigures {
+    #[serde(flatten)]
+    origins: model::Origins,
+    /// Live elements over lanes, in the made batches.
+    made_lane_fill: f64,
+    ns_per_layout_element: f64,
+    ns_per_made_element: f64,
+    /// `ns_per_made_element / ns_per_layout_element`.
+    made_over_layout: f64,
+}
+
+/// Repetitions of each half of phase (a) in [`made_figures`].
+const MADE_REPS: u32 = 200;
+
+/// Phase (a) on `run`'s layout batches and on its made ones, alternated
+/// [`MADE_REPS`] times, per live element; `None` without made elements.
+fn made_figures(run: &mut Run) -> Option<MadeFigures> {
+    let t = &mut run.tissue;
+    let origins = t.model.origins();
+    if origins.made_elements == 0 || origins.layout_elements == 0 {
+        return None;
+    }
+    let ws = &mut run.pipeline.ws;
+    let mut ns = [0u128; 2];
+    for _ in 0..MADE_REPS {
+        for (made, total) in [false, true].into_iter().zip(&mut ns) {
+            let t0 = std::time::Instant::now();
+            std::hint::black_box(model::phases::elastic_of(&t.model, &mut t.state, ws, made));
+            *total += t0.elapsed().as_nanos();
+        }
+    }
+    let per = |ns: u128, n: usize| ns as f64 / (MADE_REPS as f64 * n as f64);
+    let layout = per(ns[0], origins.layout_elements);
+    let made = per(ns[1], origins.made_elements);
+    Some(MadeFigures {
+        origins,
+        made_lane_fill: origins.made_elements as f64 / (origins.made_batches * model::LANES) as f64,
+        ns_per_layout_element: layout,
+        ns_per_made_element: made,
+        made_over_layout: made / layout,
+    })
 }
 
 const WARMUP: u32 = 100;
@@ -207,6 +256,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|r| format!("{:016x}", r.tissue.state.hash(&r.tissue.model)))
         .collect();
+    let made = if traj.is_some() {
+        made_figures(&mut runs[0])
+    } else {
+        None
+    };
     let mut figures: Vec<ModelFigures> = runs.into_iter().map(|r| r.figures(steps)).collect();
     // Every GRM run: the first (index 0), then the others (from 2).
     let on = |i: usize, k: usize, f: &ModelFigures| ThreadFigures {
@@ -228,6 +282,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         grm: g,
         voxel: v,
         threads: per_thread,
+        made_elements: made,
     };
     if args.json {
         say!("{}", serde_json::to_string_pretty(&report)?);
@@ -411,6 +466,20 @@ fn print_text(r: &Report) {
                 t.state_hash
             );
         }
+    }
+    if let Some(m) = &r.made_elements {
+        say!(
+            "phase (a) at the end, one thread: {:.2} ns per layout element ({} in {} batches), \
+             {:.2} per made element ({} in {} batches, {:.0} % of their lanes): {:.2}×",
+            m.ns_per_layout_element,
+            m.origins.layout_elements,
+            m.origins.layout_batches,
+            m.ns_per_made_element,
+            m.origins.made_elements,
+            m.origins.made_batches,
+            100.0 * m.made_lane_fill,
+            m.made_over_layout
+        );
     }
     let element_ratio = r.grm.mean_elements / r.voxel.mean_elements;
     say!(

@@ -263,6 +263,8 @@ impl Model {
             slot_batch,
             lane_damping: vec![0.0; batch_cap * LANES],
             open_by_n: vec![u32::MAX; MAX_OPEN_N],
+            open_links: vec![(u32::MAX, u32::MAX); batch_cap],
+            is_open: vec![false; batch_cap],
             deferred: FixedVec::with_capacity(nv_cap),
             is_deferred: vec![false; vn],
             elements: ne,

@@ -202,8 +202,47 @@ impl Model {
         }
         self.elements -= 1;
         if b >= self.static_batches {
-            self.open_by_n[batch.n as usize] = b as u32;
+            self.open_push(batch.n as usize, b);
         }
+    }
+
+    /// Puts made batch `b` (of `n`-vertex elements) first in `n`'s list
+    /// of batches with a free lane, unless it is in it.
+    fn open_push(&mut self, n: usize, b: usize) {
+        if self.is_open[b] {
+            return;
+        }
+        let head = self.open_by_n[n];
+        self.open_links[b] = (u32::MAX, head);
+        if head != u32::MAX {
+            self.open_links[head as usize].0 = b as u32;
+        }
+        self.open_by_n[n] = b as u32;
+        self.is_open[b] = true;
+    }
+
+    /// Takes made batch `b` out of `n`'s list, if it is in it.
+    fn open_remove(&mut self, n: usize, b: usize) {
+        if !self.is_open[b] {
+            return;
+        }
+        let (prev, next) = self.open_links[b];
+        match prev {
+            u32::MAX => self.open_by_n[n] = next,
+            p => self.open_links[p as usize].1 = next,
+        }
+        if next != u32::MAX {
+            self.open_links[next as usize].0 = prev;
+        }
+        self.open_links[b] = (u32::MAX, u32::MAX);
+        self.is_open[b] = false;
+    }
+
+    /// Whether every lane of batch `b` holds an element.
+    fn batch_full(&self, b: usize) -> bool {
+        self.lane_element[b * LANES..(b + 1) * LANES]
+            .iter()
+            .all(|&e| e != u32::MAX)
     }
 
     fn remove_incidence(&mut self, v: usize, o: u32) {
@@ -321,7 +360,7 @@ impl Model {
                 .map_err(|_| Full::Elements)?;
             self.slot_batch[self.slots_used..self.slots_used + n].fill(b as u32);
             self.slots_used += n;
-            self.open_by_n[n] = b as u32;
+            self.open_push(n, b);
         }
         let (b, l) = (at.batch as usize, at.lane as usize);
         let bl = b * LANES + l;
@@ -374,6 +413,12 @@ impl Model {
             state.q[(b * 4 + c) * LANES + l] = el.rotation[c];
         }
         self.elements += 1;
+        // A made batch leaves its count's list when its last lane fills:
+        // the list holds only batches with room, so a vacated lane of any
+        // of them is found again (not only the last batch vacated).
+        if b >= self.static_batches && self.batch_full(b) {
+            self.open_remove(n, b);
+        }
         Ok(at)
     }
 
@@ -444,5 +489,65 @@ impl Model {
             }
         }
         Some(peak)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::{self, BuildOptions, Capacity};
+    use crate::volume::VoxelGrid;
+
+    /// A vacated lane of any made batch takes the next element of its
+    /// vertex count, not only one of the batch vacated last: after lanes
+    /// are vacated in two full made batches, two new elements fill both
+    /// holes and no batch is made.
+    #[test]
+    fn every_vacated_lane_of_a_made_batch_is_used_again() {
+        let grid = VoxelGrid::full([6, 6, 6], 1e-3);
+        let opts = BuildOptions {
+            capacity: Capacity {
+                elements: 1.0,
+                vertices: 1.0,
+            },
+            ..BuildOptions::plain(2)
+        };
+        let l = layout::build(&grid, &opts);
+        let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
+        let mut m = Model::new(&l, &[mat], Params::default()).unwrap();
+        let mut s = State::new(&m);
+        // A four-vertex element on the first voxel's corners.
+        let vertices = [0u32, 1, 2, 3];
+        let lattice = [[0u32, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]];
+        let el = |element| RestElement {
+            element,
+            vertices: &vertices,
+            lattice: &lattice,
+            origin: [0, 0, 0],
+            voxels: 1,
+            mass: 1e-6,
+            material: mat,
+            rotation: [1.0, 0.0, 0.0, 0.0],
+        };
+        let before = m.batch_count();
+        let mut lanes = Vec::new();
+        for e in 0..3 * LANES as u32 {
+            lanes.push(m.place(&mut s, &el(1_000_000 + e), None).unwrap());
+        }
+        assert_eq!(m.batch_count(), before + 3, "three full made batches");
+        // One lane of the first batch, then one of the second.
+        let holes = [lanes[2], lanes[LANES + 5]];
+        for at in holes {
+            m.vacate(&mut s, at);
+        }
+        let mut filled: Vec<LaneRef> = (0..2)
+            .map(|e| m.place(&mut s, &el(2_000_000 + e), None).unwrap())
+            .collect();
+        filled.sort_by_key(|at| (at.batch, at.lane));
+        assert_eq!(m.batch_count(), before + 3, "no batch made");
+        assert_eq!(filled, holes.to_vec());
+        // Full again: the next element goes to a new batch.
+        m.place(&mut s, &el(3_000_000), None).unwrap();
+        assert_eq!(m.batch_count(), before + 4);
     }
 }

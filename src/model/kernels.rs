@@ -130,6 +130,17 @@ pub fn elastic(model: &Model, state: &mut State, ws: &mut Workspace) -> usize {
     elastic_batches(model, state, ws, 0..model.batches.len())
 }
 
+/// Phase (a) on the layout's batches only (`made` false) or on the
+/// batches made by topology change only (`made` true), for measuring
+/// what each costs; a step runs both. Returns the element lanes done.
+pub fn elastic_of(model: &Model, state: &mut State, ws: &mut Workspace, made: bool) -> usize {
+    check_state(model, state);
+    check_workspace(model, ws);
+    let s = model.static_batches;
+    let range = if made { s..model.batches.len() } else { 0..s };
+    elastic_batches(model, state, ws, range)
+}
+
 /// Panics unless `state` has the sizes `State::new(model)` gives: the
 /// unsafe kernels rely on them, and `State`'s vectors are public.
 pub(crate) fn check_state(model: &Model, state: &State) {

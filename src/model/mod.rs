@@ -52,7 +52,7 @@ pub use implicit::Residual;
 pub use kernels::{Kernel, force_kernel, kernel};
 pub use material::{Damping, Material};
 pub use params::{Mode, Params};
-pub use pool::{Pool, SPIN, allowed_cpus, share};
+pub use pool::{Pool, SHARES_PER_THREAD, SPIN, allowed_cpus, share};
 pub use step::{PhaseClock, Phases, StepReport, WallClock, step, step_tools};
 pub use tool::{Feedback, TOOL_CAPACITY, Tool, ToolMode, ToolShape, pose_parts};
 
@@ -61,11 +61,21 @@ use crate::fixed::FixedVec;
 /// The phases one at a time, for benches and tests; [`step`] runs them in
 /// order with their timing.
 pub mod phases {
-    pub use super::kernels::{collision, elastic, elastic_energy, summation, update};
+    pub use super::kernels::{collision, elastic, elastic_energy, elastic_of, summation, update};
 }
 
 /// Elements per batch: one SIMD lane each.
 pub const LANES: usize = 8;
+
+/// Where a model's elements live ([`Model::origins`]): in the layout's
+/// batches (built, in tiles) or in batches made by topology change.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct Origins {
+    pub layout_batches: usize,
+    pub layout_elements: usize,
+    pub made_batches: usize,
+    pub made_elements: usize,
+}
 
 /// One batch of [`LANES`] elements with the same vertex count.
 #[derive(Debug, Clone, Copy)]
@@ -115,9 +125,15 @@ pub struct Model {
     pub(crate) slot_batch: Vec<u32>,
     /// Per batch and lane: the element's material damping rate, 1/s.
     pub(crate) lane_damping: Vec<f32>,
-    /// Per vertex count: the made batch new elements of that count go to
-    /// first (`u32::MAX`: none yet).
+    /// Per vertex count: the first of the made batches of that count
+    /// with a free lane (`u32::MAX`: none), where new elements of that
+    /// count go; the others follow it through `open_links`.
     pub(crate) open_by_n: Vec<u32>,
+    /// Per batch: the previous and the next batch in its vertex count's
+    /// list of made batches with a free lane (`u32::MAX`: none).
+    pub(crate) open_links: Vec<(u32, u32)>,
+    /// Per batch: whether it is in its vertex count's list.
+    pub(crate) is_open: Vec<bool>,
     /// Vertices summed after the dynamic batches (every vertex made by
     /// topology change, and every one that gained an element since).
     pub(crate) deferred: FixedVec<u32>,
@@ -307,6 +323,24 @@ impl Model {
     /// Number of batches (of [`LANES`] elements).
     pub fn batch_count(&self) -> usize {
         self.batches.len()
+    }
+
+    /// Live elements and batches of the layout's batches and of those
+    /// made by topology change (cutting, tearing, reconstruction).
+    pub fn origins(&self) -> Origins {
+        let live = |bs: std::ops::Range<usize>| {
+            self.lane_element[bs.start * LANES..bs.end * LANES]
+                .iter()
+                .filter(|&&e| e != u32::MAX)
+                .count()
+        };
+        let (s, n) = (self.static_batches, self.batches.len());
+        Origins {
+            layout_batches: s,
+            layout_elements: live(0..s),
+            made_batches: n - s,
+            made_elements: live(s..n),
+        }
     }
 
     /// The largest time step at which the plain force model
