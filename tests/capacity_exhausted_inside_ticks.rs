@@ -52,10 +52,12 @@ fn cut_cube_32(elements: f64, vertices: f64) -> (Counts, grm::rt::Report, Option
 fn the_loop_runs_out_of_topology_room_and_keeps_ticking_without_allocating() {
     use grm::model::Full;
     counting::assert_the_counter_counts();
-    // Room for a fifth more elements than the layout has, or a tenth
-    // more vertices: the blade gets some way in first.
+    // Room for a tenth more elements than the layout has, or a tenth
+    // more vertices: the blade gets some way in first. (A fifth more
+    // elements lasted until tick 855 once made batches reused their
+    // vacated lanes.)
     let mut cut = 0;
-    for (elements, vertices, full) in [(1.2, 2.0, Full::Elements), (2.0, 1.1, Full::Vertices)] {
+    for (elements, vertices, full) in [(1.1, 2.0, Full::Elements), (2.0, 1.1, Full::Vertices)] {
         let (n, r, first) = cut_cube_32(elements, vertices);
         let what = format!("room × ({elements}, {vertices})");
         let first = first.unwrap_or_else(|| panic!("{what}: the room ran out"));
