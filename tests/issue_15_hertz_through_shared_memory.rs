@@ -6,8 +6,10 @@
 //! on a thread of its own; the tracker is this test's thread, with a node
 //! and ports of its own, as a tracker process has: it publishes the
 //! ball's pose on `<prefix>/pose` and reads the force the loop sends back
-//! on `<prefix>/feedback`, and nothing else — the force compared with
-//! Hertz is the feedback sample's, as a haptic device would render it.
+//! on `<prefix>/feedback` — the force compared with Hertz is the feedback
+//! sample's, as a haptic device would render it. It also reads the stats
+//! records (`<prefix>/stats`) for the iterations each tick ran, and stops
+//! the loop on `<prefix>/control`.
 //!
 //! The geometry is `grm validate`'s Hertz case (`src/cli/validate/`): a
 //! block of 40 × 40 × 36 voxels of 1 mm anchored at its base, no gravity,
@@ -21,15 +23,17 @@
 //! by the volume term.
 //!
 //! The loop runs on the **virtual clock** (`ClockKind::Virtual`): on the
-//! real clock a tick of this block (about 40 ms in a release build) is
-//! far over the 1 ms budget, and the planner would trade the implicit
-//! mode's iterations for time, down to a quarter of them — the force
-//! would then depend on how fast and how loaded the machine is. On the
-//! virtual clock time advances only by the cost table's charges and the
-//! next tick starts as soon as the last one is done, so every tick runs
-//! the same work whatever the machine; `SimOptions::fixed_iterations`
-//! also keeps the cost table's price of this block from cutting them, and
-//! the test checks on the stats service that every tick ran all ten.
+//! real clock a tick of this block (40–60 ms in a release build) is far
+//! over the 1 ms budget, and the planner would trade the implicit mode's
+//! iterations for time, down to a quarter of them — the force would then
+//! depend on how fast and how loaded the machine is. On the virtual clock
+//! time advances only by the cost table's charges and the next tick
+//! starts as soon as the last one is done, so every tick runs the same
+//! work whatever the machine. The cost table prices this block's tick
+//! over the budget too (10 virtual seconds passed in 1,112 ticks), so
+//! `SimOptions::fixed_iterations` keeps the planner from trading the
+//! iterations on that price, as `grm validate` does; the test checks on
+//! the stats service that every tick ran all ten.
 //!
 //! The tracker answers each feedback sample with the pose for the tick
 //! after it (a ramp of the depth over 200 ticks, then held), so the ramp
@@ -38,15 +42,12 @@
 //! than 1 % of their mean and the force moved by less than 1 % within
 //! the last one, and then it stops the loop over the control service.
 
-#[path = "common/looped.rs"]
-mod looped;
-
 use std::path::Path;
 use std::sync::atomic::Ordering::Relaxed;
 use std::time::{Duration, Instant};
 
 use grm::config;
-use grm::ipc::{self, msg};
+use grm::ipc::{self, IpcOptions, msg};
 use grm::rt::{self, ClockKind, RunOptions, Sim, SimOptions};
 
 /// Voxel edge, m.
@@ -119,7 +120,14 @@ struct Pressed {
 /// Runs the loop of `mode` and the tracker against it.
 fn press(test: &str, mode: &str) -> Pressed {
     let scene = scene(mode);
-    let opts = looped::ipc_options(test, 0, 0);
+    // Services of this test's own (prefix and file prefix), so that
+    // parallel tests never meet; no snapshots or topology.
+    let opts = IpcOptions {
+        prefix: format!("grm-test/{test}"),
+        file_prefix: Some(format!("grmt_{test}_")),
+        snapshot_every: 0,
+        topology_chunk: 0,
+    };
     let (sim, controls) = Sim::new(
         &scene,
         SimOptions {
@@ -253,7 +261,7 @@ fn press(test: &str, mode: &str) -> Pressed {
 fn a_tracker_pressing_a_ball_into_liver_through_shared_memory_reads_hertz_within_25_percent() {
     // The geometry the issue asks for.
     let a = (R * D).sqrt();
-    assert!(D <= R / 5.0 + 1e-12, "depth at most R/5");
+    const { assert!(D <= R / 5.0 + 1e-12, "depth at most R/5") };
     assert!(a / H >= 3.0, "contact radius {:.2} voxels", a / H);
     assert!(DIMS[0] as f64 * H >= 10.0 * a && DIMS[2] as f64 * H >= 10.0 * a);
 
