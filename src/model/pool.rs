@@ -417,6 +417,46 @@ impl<'a, T> Parts<'a, T> {
     }
 }
 
+/// A slice that the workers of one phase write at scattered indices,
+/// no index by two of them.
+pub(crate) struct Scattered<'a, T> {
+    ptr: *mut T,
+    len: usize,
+    _slice: PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: a `Scattered` is only written under `write`'s contract (no
+// index by two threads in one phase), so sharing it is sharing disjoint
+// elements, which is sound for `T: Send`.
+unsafe impl<T: Send> Sync for Scattered<'_, T> {}
+
+impl<'a, T: Copy> Scattered<'a, T> {
+    pub(crate) fn new(slice: &'a mut [T]) -> Self {
+        Self {
+            ptr: slice.as_mut_ptr(),
+            len: slice.len(),
+            _slice: PhantomData,
+        }
+    }
+
+    /// Writes `x` at index `i`.
+    ///
+    /// # Safety
+    ///
+    /// No other thread reads or writes index `i` while the slice is
+    /// shared.
+    ///
+    /// # Panics
+    ///
+    /// When `i` is not inside the slice.
+    pub(crate) unsafe fn write(&self, i: usize, x: T) {
+        assert!(i < self.len);
+        // SAFETY: in bounds (checked); nobody else touches index `i` (the
+        // caller's promise), and the slice is borrowed for 'a.
+        unsafe { *self.ptr.add(i) = x }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

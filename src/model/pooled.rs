@@ -14,7 +14,7 @@
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 
 use super::kernels::{self, Span};
-use super::pool::{Parts, Pool, share};
+use super::pool::{Parts, Pool, Scattered, share};
 use super::tool::{Feedback, Tool};
 use super::{Model, State, Workspace};
 
@@ -216,6 +216,34 @@ pub(crate) fn elastic_summed(
         (model.static_batches * super::LANES) as u64,
         terms.into_inner() as u64,
     )
+}
+
+/// Phase (c) for the deferred vertices (made or joined by topology
+/// change), after the made batches: the list split between the workers
+/// in its order, each vertex summed over its incidence list as on one
+/// thread (the same bits). Returns the element-vertex terms summed.
+pub(crate) fn summation_deferred(pool: &Pool, model: &Model, ws: &mut Workspace) -> u64 {
+    let list = model.deferred.as_slice();
+    let out = &ws.out;
+    let [fx, fy, fz] = &mut ws.force;
+    let force = [fx, fy, fz].map(|f| Scattered::new(f.as_mut_slice()));
+    let terms = AtomicUsize::new(0);
+    pool.run(&|w, n| {
+        let mut summed = 0;
+        for &v in &list[share(list.len(), w, n)] {
+            let v = v as usize;
+            let (sum, k) = kernels::sum_vertex(model, out, v);
+            for c in 0..3 {
+                // SAFETY: the deferred list holds each vertex once
+                // (`Model::defer` marks it), and the workers take disjoint
+                // pieces of the list.
+                unsafe { force[c].write(v, sum[c]) };
+            }
+            summed += k;
+        }
+        terms.fetch_add(summed, Relaxed);
+    });
+    terms.into_inner() as u64
 }
 
 /// The first vertex of the tiles from `t` on (every vertex when `t` is

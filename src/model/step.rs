@@ -141,7 +141,11 @@ pub fn step_tools(
     }
     if !model.deferred.is_empty() {
         let t1 = clock.now_ns();
-        r.work.summation += kernels::summation_deferred(model, ws) as u64;
+        r.work.summation += if pool.threads() > 1 {
+            pooled::summation_deferred(&pool, model, ws)
+        } else {
+            kernels::summation_deferred(model, ws) as u64
+        };
         r.ns.summation += clock.now_ns() - t1;
     }
     let t3 = clock.now_ns();
