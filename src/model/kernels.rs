@@ -262,7 +262,11 @@ macro_rules! elastic_x86 {
             let (ux, uy, uz) = (u[0].as_ptr(), u[1].as_ptr(), u[2].as_ptr());
             let zero = _mm256_setzero_ps();
             let h = _mm256_set1_ps(model.voxel_size as f32);
-            let mut cache = [[zero; 6]; CACHED];
+            // Written for vertex `i` of a batch before it is read for that
+            // batch (both passes run `i` below `n` and `CACHED`), so left
+            // unset: zeroing 9 KiB per call was a memset on every tile.
+            let mut cache = std::mem::MaybeUninit::<[[__m256; 6]; CACHED]>::uninit();
+            let cache = cache.as_mut_ptr() as *mut [__m256; 6];
             let count = range.len();
             for b in range {
                 let batch = model.batches[b];
@@ -279,6 +283,8 @@ macro_rules! elastic_x86 {
                 // `slot0..slot0 + n`. Every index in `idx` is below the length
                 // of the displacement arrays (vertices plus the dummy), and
                 // below 2^31 so the signed gather offsets are right.
+                // `cache` has `CACHED` entries, each written for vertex
+                // `i < CACHED` in the first pass before the second reads it.
                 unsafe {
                     let idx = model.idx.as_ptr().add(s0 * L) as *const __m256i;
                     let offset = model.offset.as_ptr().add(s0 * 3 * L);
@@ -310,7 +316,7 @@ macro_rules! elastic_x86 {
                         let g = gather(i);
                         let (rx, ry, rz) = (rest(i, 0), rest(i, 1), rest(i, 2));
                         if i < CACHED {
-                            cache[i] = [g[0], g[1], g[2], rx, ry, rz];
+                            cache.add(i).write([g[0], g[1], g[2], rx, ry, rz]);
                         }
                         sx = _mm256_add_ps(sx, g[0]);
                         sy = _mm256_add_ps(sy, g[1]);
@@ -440,7 +446,8 @@ macro_rules! elastic_x86 {
                     let mut net = [zero; 3];
                     for i in 0..n {
                         let [gx, gy, gz, rx, ry, rz] = if i < CACHED {
-                            cache[i]
+                            // Written by the first pass over this batch.
+                            cache.add(i).read()
                         } else {
                             let g = gather(i);
                             [g[0], g[1], g[2], rest(i, 0), rest(i, 1), rest(i, 2)]
@@ -820,36 +827,152 @@ pub fn update(model: &Model, state: &mut State, ws: &Workspace) -> usize {
 pub(crate) fn update_checked(model: &Model, state: &mut State, ws: &Workspace) -> usize {
     let tiles = model.tiles.len();
     let (mut span, tile_u) = Span::all(state);
-    update_span(model, &mut span, &ws.force, 0..model.nv);
-    tile_ranges_into(model, &span, tile_u, 0..tiles);
+    update_tiles(model, &mut span, &ws.force, 0..model.nv, tile_u, 0..tiles);
     model.nv
 }
 
-/// Phase (d) for the vertices `range` of `span`.
-pub(crate) fn update_span(
+/// Phase (d) for the vertices `range` of `span`, and the displacement
+/// ranges of tiles `tiles` (whose vertices lie in `range`) into `tile_u`,
+/// the piece of `State::tile_u` that begins at `tiles.start`: what
+/// [`update_body`] and then [`tile_ranges_into`] give, bit for bit, with
+/// each tile's ranges taken as its displacements are written (one pass
+/// over them, not two).
+///
+/// # Panics
+///
+/// When a tile's vertices are not inside `range` or tiles overlap.
+pub(crate) fn update_tiles(
     model: &Model,
     span: &mut Span,
     force: &[Vec<f32>; 3],
     range: std::ops::Range<usize>,
+    tile_u: &mut [[[f32; 3]; 2]],
+    tiles: std::ops::Range<usize>,
 ) {
     #[cfg(target_arch = "x86_64")]
     if kernel() != Kernel::Portable {
         // SAFETY: a kernel other than the portable one is chosen only where
         // the processor has AVX2 and FMA (`Kernel::available`).
-        return unsafe { update_avx2(model, span, force, range) };
+        return unsafe { update_tiles_avx2(model, span, force, range, tile_u, tiles) };
     }
-    update_body::<false>(model, span, force, range)
+    update_body::<false>(model, span, force, range);
+    tile_ranges_into(model, span, tile_u, tiles);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn update_avx2(
+fn update_tiles_avx2(
     model: &Model,
     span: &mut Span,
     force: &[Vec<f32>; 3],
     range: std::ops::Range<usize>,
+    tile_u: &mut [[[f32; 3]; 2]],
+    tiles: std::ops::Range<usize>,
 ) {
-    update_body::<true>(model, span, force, range)
+    let mut at = range.start;
+    let t0 = tiles.start;
+    for t in tiles {
+        let (v0, v1) = (
+            model.tiles[t].vertices.0 as usize,
+            model.tiles[t].vertices.1 as usize,
+        );
+        assert!(
+            at <= v0 && v0 <= v1 && v1 <= range.end,
+            "a tile's vertices outside the update's range"
+        );
+        // Vertices between tiles (if any), then the tile's.
+        update_body::<true>(model, span, force, at..v0);
+        tile_u[t - t0] = update_ranged_avx2(model, span, force, v0..v1);
+        at = v1;
+    }
+    update_body::<true>(model, span, force, at..range.end);
+}
+
+/// [`update_body`] with FMA for vertices `range` in eight-lane registers,
+/// returning their displacements' ranges as [`min_max`] takes them: the
+/// same lanes (vertex `k` of the range in lane `k mod 8`, the remainder
+/// in lanes from 0), the same compare-and-select (`minps(x, lo)` is
+/// `x < lo ? x : lo`), the same fold.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn update_ranged_avx2(
+    model: &Model,
+    span: &mut Span,
+    force: &[Vec<f32>; 3],
+    range: std::ops::Range<usize>,
+) -> [[f32; 3]; 2] {
+    use std::arch::x86_64::*;
+    let dt = model.params.timestep as f32;
+    let g = model.params.gravity.map(|x| x as f32);
+    let n = range.len();
+    let (im, free, damp) = (
+        &model.inv_mass[range.clone()],
+        &model.free[range.clone()],
+        &model.damp[range.clone()],
+    );
+    let local = range.start - span.base..range.end - span.base;
+    let mut out = [[0f32; 3]; 2];
+    let dtv = _mm256_set1_ps(dt);
+    for c in 0..3 {
+        let (u, v, f) = (
+            &mut span.u[c][local.clone()],
+            &mut span.v[c][local.clone()],
+            &force[c][range.clone()],
+        );
+        let gc = _mm256_set1_ps(g[c]);
+        let mut lo = _mm256_set1_ps(f32::INFINITY);
+        let mut hi = _mm256_set1_ps(f32::NEG_INFINITY);
+        let whole = n - n % L;
+        let mut i = 0;
+        while i < whole {
+            // SAFETY: `i + 8 <= whole <= n`, and every slice here is `n`
+            // long (all cut to `range`).
+            unsafe {
+                let fr = _mm256_loadu_ps(free.as_ptr().add(i));
+                let acc = _mm256_fmadd_ps(
+                    _mm256_loadu_ps(f.as_ptr().add(i)),
+                    _mm256_loadu_ps(im.as_ptr().add(i)),
+                    _mm256_mul_ps(gc, fr),
+                );
+                let vel = _mm256_mul_ps(
+                    _mm256_fmadd_ps(dtv, acc, _mm256_loadu_ps(v.as_ptr().add(i))),
+                    _mm256_loadu_ps(damp.as_ptr().add(i)),
+                );
+                _mm256_storeu_ps(v.as_mut_ptr().add(i), vel);
+                let un = _mm256_fmadd_ps(
+                    _mm256_mul_ps(dtv, fr),
+                    vel,
+                    _mm256_loadu_ps(u.as_ptr().add(i)),
+                );
+                _mm256_storeu_ps(u.as_mut_ptr().add(i), un);
+                lo = _mm256_min_ps(un, lo);
+                hi = _mm256_max_ps(un, hi);
+            }
+            i += L;
+        }
+        let (mut lo_l, mut hi_l) = ([0f32; L], [0f32; L]);
+        // SAFETY: each array holds eight `f32`.
+        unsafe {
+            _mm256_storeu_ps(lo_l.as_mut_ptr(), lo);
+            _mm256_storeu_ps(hi_l.as_mut_ptr(), hi);
+        }
+        for (l, i) in (whole..n).enumerate() {
+            let acc = f[i].mul_add(im[i], g[c] * free[i]);
+            let vel = dt.mul_add(acc, v[i]) * damp[i];
+            v[i] = vel;
+            let x = (dt * free[i]).mul_add(vel, u[i]);
+            u[i] = x;
+            lo_l[l] = if x < lo_l[l] { x } else { lo_l[l] };
+            hi_l[l] = if x > hi_l[l] { x } else { hi_l[l] };
+        }
+        out[0][c] = lo_l
+            .iter()
+            .fold(f32::INFINITY, |a, &b| if b < a { b } else { a });
+        out[1][c] = hi_l
+            .iter()
+            .fold(f32::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+    }
+    out
 }
 
 #[inline(always)]

@@ -248,8 +248,7 @@ pub(crate) fn update(pool: &Pool, model: &Model, state: &mut State, ws: &Workspa
         // tile ranges, and so vertex ranges (tiles hold consecutive
         // vertices: `check_pieces`).
         let (mut span, tile_u) = unsafe { (parts.span(v0..v1), tile_u.part(t0..t1)) };
-        kernels::update_span(model, &mut span, force, v0..v1);
-        kernels::tile_ranges_into(model, &span, tile_u, t0..t1);
+        kernels::update_tiles(model, &mut span, force, v0..v1, tile_u, t0..t1);
     });
     model.nv as u64
 }

@@ -1,0 +1,62 @@
+//! Steps a scene's GRM on one thread as `grm bench` does (gravity off,
+//! the scene's tool pressed half its radius into the top face) and prints
+//! the end state's hash: a fixed workload for counting the step's
+//! instructions, which repeat from run to run where wall time does not.
+//!
+//! ```text
+//! cargo build --release --example step_count
+//! valgrind --tool=callgrind --toggle-collect='*step_tools*' \
+//!     target/release/examples/step_count configs/scenes/cube-32.ron 100
+//! ```
+//!
+//! Arguments: the scene file and the number of steps (default 100).
+
+use grm::config;
+use grm::layout;
+use grm::model::{self, Model, Tool, ToolShape, WallClock, Workspace};
+use grm::tissue::Tissue;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let path = args.next().expect("usage: step_count SCENE [STEPS]");
+    let steps: u32 = args
+        .next()
+        .map_or(100, |s| s.parse().expect("STEPS: a count"));
+    let scene = config::load(std::path::Path::new(&path)).expect("the scene");
+    let params = model::Params {
+        gravity: [0.0; 3],
+        ..scene.params
+    };
+    let l = layout::build(&scene.grid, &scene.build_options());
+    let m = Model::new(&l, &scene.materials, params).expect("the model");
+    let mut t = Tissue::new(l, m, &scene.materials, &scene.anchors);
+    let mut ws = Workspace::new(&t.model);
+    // As `grm bench`'s pressing tool: over the grid's centre, its lowest
+    // point half its radius below the highest tissue there.
+    let [nx, ny, nz] = scene.grid.dims();
+    let (cx, cy) = (nx / 2, ny / 2);
+    let top = (0..nz as i64)
+        .rev()
+        .find(|&z| scene.grid.occupied([cx as i64, cy as i64, z]))
+        .map_or(nz as f64, |z| z as f64 + 1.0);
+    let h = scene.grid.voxel_size();
+    let r = scene.tool.radius() as f64;
+    let half = match scene.tool {
+        ToolShape::Sphere { .. } => 0.0,
+        ToolShape::Capsule { half_length, .. } => half_length as f64,
+    };
+    let tool = Tool::at(
+        scene.tool,
+        [cx as f64 * h, cy as f64 * h, top * h + half + r * 0.5].map(|x| x as f32),
+    );
+    let mut clock = WallClock::default();
+    for _ in 0..steps {
+        model::step(&t.model, &mut t.state, &mut ws, Some(&tool), &mut clock);
+    }
+    println!(
+        "{} elements, {steps} steps, kernel {}, state hash {:016x}",
+        t.model.element_count(),
+        model::kernel().name(),
+        t.state_hash()
+    );
+}
