@@ -679,22 +679,30 @@ pub fn summation(model: &Model, ws: &mut Workspace) -> usize {
 #[inline(always)]
 pub(crate) fn sum_vertex(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
     let (a, b) = (model.inc_start[v] as usize, model.inc_end[v] as usize);
+    let list = &model.inc[a..b];
+    (sum_list(out, list), list.len())
+}
+
+/// The sum of the forces at the incidences `list`, in its order, each
+/// component from 0: `((0 + f₀) + f₁) + …`.
+#[inline(always)]
+fn sum_list(out: &[f32], list: &[u32]) -> [f32; 3] {
+    debug_assert!(list.iter().all(|&o| o as usize + 2 * L < out.len()));
     let (mut x, mut y, mut z) = (0f32, 0f32, 0f32);
-    for &o in &model.inc[a..b] {
-        let o = o as usize;
-        debug_assert!(o + 2 * L < out.len());
+    let at = |o: u32, c: usize| {
         // SAFETY: every incidence is written (by `Model::new` and the
         // edits) as the offset of a slot's x component,
         // `slot · 3 · LANES + lane`, with the slot below `slot_cap`, and
         // the buffer is `slot_cap · 3 · LANES` long (checked by
         // `check_workspace`), so `o + 2·LANES` is inside it.
-        unsafe {
-            x += *out.get_unchecked(o);
-            y += *out.get_unchecked(o + L);
-            z += *out.get_unchecked(o + 2 * L);
-        }
+        unsafe { *out.get_unchecked(o as usize + c * L) }
+    };
+    for &o in list {
+        x += at(o, 0);
+        y += at(o, 1);
+        z += at(o, 2);
     }
-    ([x, y, z], b - a)
+    [x, y, z]
 }
 
 /// Phase (c) for the deferred vertices (those made or joined by topology
@@ -773,14 +781,18 @@ pub(crate) fn summation_into(
     [fx, fy, fz]: [&mut [f32]; 3],
     range: std::ops::Range<usize>,
 ) -> usize {
-    let v0 = range.start;
+    let n = range.len();
+    let (starts, ends) = (&model.inc_start[range.clone()], &model.inc_end[range]);
+    let (fx, fy, fz) = (&mut fx[..n], &mut fy[..n], &mut fz[..n]);
+    let inc = &model.inc[..];
     let mut terms = 0;
-    for v in range {
-        let (f, n) = sum_vertex(model, out, v);
-        fx[v - v0] = f[0];
-        fy[v - v0] = f[1];
-        fz[v - v0] = f[2];
-        terms += n;
+    for i in 0..n {
+        let list = &inc[starts[i] as usize..ends[i] as usize];
+        let f = sum_list(out, list);
+        fx[i] = f[0];
+        fy[i] = f[1];
+        fz[i] = f[2];
+        terms += list.len();
     }
     terms
 }
