@@ -10,6 +10,8 @@
 //! ```
 //!
 //! Arguments: the scene file and the number of steps (default 100).
+//! It also prints the least wall time of a block of 50 steps, per
+//! element-step (none under 50 steps).
 
 use grm::config;
 use grm::layout;
@@ -50,11 +52,25 @@ fn main() {
         [cx as f64 * h, cy as f64 * h, top * h + half + r * 0.5].map(|x| x as f32),
     );
     let mut clock = WallClock::default();
-    for _ in 0..steps {
-        model::step(&t.model, &mut t.state, &mut ws, Some(&tool), &mut clock);
+    // The least wall time of a block of 50 steps: a busy machine only
+    // ever adds time, so the least is the figure closest to a quiet one.
+    let mut best = f64::INFINITY;
+    let mut done = 0;
+    while done < steps {
+        let block = (steps - done).min(50);
+        let t0 = std::time::Instant::now();
+        for _ in 0..block {
+            model::step(&t.model, &mut t.state, &mut ws, Some(&tool), &mut clock);
+        }
+        let ns = t0.elapsed().as_nanos() as f64 / block as f64;
+        if block == 50 {
+            best = best.min(ns);
+        }
+        done += block;
     }
+    let per = best / t.model.element_count() as f64;
     println!(
-        "{} elements, {steps} steps, kernel {}, state hash {:016x}",
+        "{} elements, {steps} steps, kernel {}, state hash {:016x}, least block {per:.1} ns per element-step",
         t.model.element_count(),
         model::kernel().name(),
         t.state_hash()

@@ -240,6 +240,10 @@ impl Pieces {
 #[cfg(target_arch = "x86_64")]
 const CACHED: usize = 48;
 
+/// Batches whose rotations phase (a) turns side by side.
+#[cfg(target_arch = "x86_64")]
+const GROUP: usize = 4;
+
 /// Defines phase (a) in AVX2 + FMA intrinsics — the same arithmetic as
 /// [`elastic_body`], eight elements per register — for a set of target
 /// features: AVX2 + FMA, and again with AVX-512VL, whose 32 registers
@@ -262,217 +266,281 @@ macro_rules! elastic_x86 {
             let (ux, uy, uz) = (u[0].as_ptr(), u[1].as_ptr(), u[2].as_ptr());
             let zero = _mm256_setzero_ps();
             let h = _mm256_set1_ps(model.voxel_size as f32);
-            // Written for vertex `i` of a batch before it is read for that
-            // batch (both passes run `i` below `n` and `CACHED`), so left
-            // unset: zeroing 9 KiB per call was a memset on every tile.
-            let mut cache = std::mem::MaybeUninit::<[[__m256; 6]; CACHED]>::uninit();
-            let cache = cache.as_mut_ptr() as *mut [__m256; 6];
-            let count = range.len();
-            for b in range {
+            // One per batch of a pair. Written for vertex `i` of a batch
+            // before it is read for that batch (both passes run `i` below
+            // `n` and `CACHED`), so left unset: zeroing them was a memset
+            // on every call.
+            let mut caches = std::mem::MaybeUninit::<[[[__m256; 6]; CACHED]; GROUP]>::uninit();
+            let caches = caches.as_mut_ptr() as *mut [__m256; 6];
+            // Batch `b`'s vertex count, and the offsets of its rotation in
+            // `q_all` and of its first slot in `out_all` (checked).
+            let place = |b: usize, q_all: &[f32], out_all: &[f32]| {
                 let batch = model.batches[b];
                 let n = batch.n as usize;
-                let s0 = batch.slot0 as usize;
-                let (qo, oo) = at.of(b, s0, n, q_all, out_all);
-                // SAFETY: `Pieces::of` checked that batch `b`'s rotation
-                // (`4 · LANES` from `qo`) and slots (`n · 3 · LANES` from `oo`)
-                // are inside `q_all` and `out_all`. `Model::new` sizes `idx`
-                // and `offset` to `slots · LANES` and `slots · 3 · LANES`,
-                // `arest` to `batches · 6 · LANES`, `centre` to
-                // `batches · 3 · LANES` and `scale` to `batches · LANES`;
-                // batch `b` (below the batch count) owns slots
-                // `slot0..slot0 + n`. Every index in `idx` is below the length
-                // of the displacement arrays (vertices plus the dummy), and
-                // below 2^31 so the signed gather offsets are right.
-                // `cache` has `CACHED` entries, each written for vertex
-                // `i < CACHED` in the first pass before the second reads it.
-                unsafe {
-                    let idx = model.idx.as_ptr().add(s0 * L) as *const __m256i;
-                    let offset = model.offset.as_ptr().add(s0 * 3 * L);
-                    let centre = model.centre.as_ptr().add(b * 3 * L);
-                    let centre = [0, 1, 2].map(|c| _mm256_loadu_ps(centre.add(c * L)));
-                    let out = out_all.as_mut_ptr().add(oo);
-                    let q = q_all.as_mut_ptr().add(qo);
-                    let ar = model.arest.as_ptr().add(b * 6 * L);
-                    let scale = _mm256_loadu_ps(model.scale.as_ptr().add(b * L));
-                    let gather = |i: usize| {
-                        let id = _mm256_loadu_si256(idx.add(i));
-                        [
-                            _mm256_i32gather_ps::<4>(ux, id),
-                            _mm256_i32gather_ps::<4>(uy, id),
-                            _mm256_i32gather_ps::<4>(uz, id),
-                        ]
-                    };
-                    // R0 = (offset − centre) · h, as `build::rest_offset`.
-                    let rest = |i: usize, c: usize| {
-                        let o = _mm_loadu_si128(offset.add((i * 3 + c) * L) as *const __m128i);
-                        let o = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(o));
-                        _mm256_mul_ps(_mm256_sub_ps(o, centre[c]), h)
-                    };
-
-                    // Σ u and A = Arest + Σ u R0ᵀ.
-                    let (mut sx, mut sy, mut sz) = (zero, zero, zero);
-                    let mut a = [zero; 9];
-                    for i in 0..n {
-                        let g = gather(i);
-                        let (rx, ry, rz) = (rest(i, 0), rest(i, 1), rest(i, 2));
-                        if i < CACHED {
-                            cache.add(i).write([g[0], g[1], g[2], rx, ry, rz]);
-                        }
-                        sx = _mm256_add_ps(sx, g[0]);
-                        sy = _mm256_add_ps(sy, g[1]);
-                        sz = _mm256_add_ps(sz, g[2]);
-                        for row in 0..3 {
-                            a[row * 3] = _mm256_fmadd_ps(g[row], rx, a[row * 3]);
-                            a[row * 3 + 1] = _mm256_fmadd_ps(g[row], ry, a[row * 3 + 1]);
-                            a[row * 3 + 2] = _mm256_fmadd_ps(g[row], rz, a[row * 3 + 2]);
-                        }
+                let (qo, oo) = at.of(b, batch.slot0 as usize, n, q_all, out_all);
+                (n, qo, oo)
+            };
+            // SAFETY (of the closures' unsafe blocks below): `Pieces::of`
+            // (in `place`) checked that batch `b`'s rotation (`4 · LANES`
+            // from `qo`) and slots (`n · 3 · LANES` from `oo`) are inside
+            // `q_all` and `out_all`. `Model::new` sizes `idx` and `offset`
+            // to `slots · LANES` and `slots · 3 · LANES`, `arest` to
+            // `batches · 6 · LANES`, `centre` to `batches · 3 · LANES` and
+            // `scale` to `batches · LANES`; batch `b` (below the batch
+            // count) owns slots `slot0..slot0 + n`. Every index in `idx` is
+            // below the length of the displacement arrays (vertices plus
+            // the dummy), and below 2^31 so the signed gather offsets are
+            // right. `cache` (one of `caches`) has `CACHED` entries, each
+            // written for vertex `i < CACHED` in `moments` before `forces`
+            // reads it for the same batch.
+            let gather = |idx: *const __m256i, i: usize| unsafe {
+                let id = _mm256_loadu_si256(idx.add(i));
+                [
+                    _mm256_i32gather_ps::<4>(ux, id),
+                    _mm256_i32gather_ps::<4>(uy, id),
+                    _mm256_i32gather_ps::<4>(uz, id),
+                ]
+            };
+            // R0 = (offset − centre) · h, as `build::rest_offset`.
+            let rest = |offset: *const u16, centre: &[__m256; 3], i: usize, c: usize| unsafe {
+                let o = _mm_loadu_si128(offset.add((i * 3 + c) * L) as *const __m128i);
+                let o = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(o));
+                _mm256_mul_ps(_mm256_sub_ps(o, centre[c]), h)
+            };
+            let inputs = |b: usize| unsafe {
+                let s0 = model.batches[b].slot0 as usize;
+                let idx = model.idx.as_ptr().add(s0 * L) as *const __m256i;
+                let offset = model.offset.as_ptr().add(s0 * 3 * L);
+                let centre = model.centre.as_ptr().add(b * 3 * L);
+                let centre = [0, 1, 2].map(|c| _mm256_loadu_ps(centre.add(c * L)));
+                (idx, offset, centre)
+            };
+            // Σ u and A = Arest + Σ u R0ᵀ of batch `b` (`n` vertices).
+            let moments = |b: usize, n: usize, cache: *mut [__m256; 6]| unsafe {
+                let (idx, offset, centre) = inputs(b);
+                let (mut sx, mut sy, mut sz) = (zero, zero, zero);
+                let mut a = [zero; 9];
+                for i in 0..n {
+                    let g = gather(idx, i);
+                    let (rx, ry, rz) = (
+                        rest(offset, &centre, i, 0),
+                        rest(offset, &centre, i, 1),
+                        rest(offset, &centre, i, 2),
+                    );
+                    if i < CACHED {
+                        cache.add(i).write([g[0], g[1], g[2], rx, ry, rz]);
                     }
-                    let arest = |k: usize| _mm256_loadu_ps(ar.add(k * L));
-                    a[0] = _mm256_add_ps(a[0], arest(0));
-                    a[4] = _mm256_add_ps(a[4], arest(1));
-                    a[8] = _mm256_add_ps(a[8], arest(2));
-                    a[1] = _mm256_add_ps(a[1], arest(3));
-                    a[3] = _mm256_add_ps(a[3], arest(3));
-                    a[2] = _mm256_add_ps(a[2], arest(4));
-                    a[6] = _mm256_add_ps(a[6], arest(4));
-                    a[5] = _mm256_add_ps(a[5], arest(5));
-                    a[7] = _mm256_add_ps(a[7], arest(5));
-
-                    // Rotation, warm-started (see `rotation`).
-                    let mut qw = _mm256_loadu_ps(q);
-                    let mut qx = _mm256_loadu_ps(q.add(L));
-                    let mut qy = _mm256_loadu_ps(q.add(2 * L));
-                    let mut qz = _mm256_loadu_ps(q.add(3 * L));
-                    let one = _mm256_set1_ps(1.0);
-                    let two = _mm256_set1_ps(2.0);
-                    let matrix = |w: __m256, x: __m256, y: __m256, z: __m256| {
-                        let (xx, yy, zz) = (
-                            _mm256_mul_ps(x, x),
-                            _mm256_mul_ps(y, y),
-                            _mm256_mul_ps(z, z),
-                        );
-                        let (xy, xz, yz) = (
-                            _mm256_mul_ps(x, y),
-                            _mm256_mul_ps(x, z),
-                            _mm256_mul_ps(y, z),
-                        );
-                        let (wx, wy, wz) = (
-                            _mm256_mul_ps(w, x),
-                            _mm256_mul_ps(w, y),
-                            _mm256_mul_ps(w, z),
-                        );
-                        let m2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_sub_ps(p, q));
-                        let p2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_add_ps(p, q));
-                        [
-                            _mm256_fnmadd_ps(two, _mm256_add_ps(yy, zz), one),
-                            m2(xy, wz),
-                            p2(xz, wy),
-                            p2(xy, wz),
-                            _mm256_fnmadd_ps(two, _mm256_add_ps(xx, zz), one),
-                            m2(yz, wx),
-                            m2(xz, wy),
-                            p2(yz, wx),
-                            _mm256_fnmadd_ps(two, _mm256_add_ps(xx, yy), one),
-                        ]
-                    };
-                    let sign = _mm256_set1_ps(-0.0);
-                    let half = _mm256_set1_ps(0.5);
-                    let tiny = _mm256_set1_ps(1e-30);
-                    for _ in 0..iters {
-                        let r = matrix(qw, qx, qy, qz);
-                        let (mut wx, mut wy, mut wz, mut dot) = (zero, zero, zero, zero);
-                        for k in 0..3 {
-                            let (p0, p1, p2) = (r[k], r[3 + k], r[6 + k]);
-                            let (s0, s1, s2) = (a[k], a[3 + k], a[6 + k]);
-                            wx = _mm256_add_ps(wx, _mm256_fmsub_ps(p1, s2, _mm256_mul_ps(p2, s1)));
-                            wy = _mm256_add_ps(wy, _mm256_fmsub_ps(p2, s0, _mm256_mul_ps(p0, s2)));
-                            wz = _mm256_add_ps(wz, _mm256_fmsub_ps(p0, s1, _mm256_mul_ps(p1, s0)));
-                            dot = _mm256_fmadd_ps(
-                                p0,
-                                s0,
-                                _mm256_fmadd_ps(p1, s1, _mm256_fmadd_ps(p2, s2, dot)),
-                            );
-                        }
-                        let f =
-                            _mm256_div_ps(half, _mm256_add_ps(_mm256_andnot_ps(sign, dot), tiny));
-                        let (hx, hy, hz) = (
-                            _mm256_mul_ps(wx, f),
-                            _mm256_mul_ps(wy, f),
-                            _mm256_mul_ps(wz, f),
-                        );
-                        let nw = _mm256_sub_ps(
-                            qw,
-                            _mm256_fmadd_ps(hx, qx, _mm256_fmadd_ps(hy, qy, _mm256_mul_ps(hz, qz))),
-                        );
-                        let nx = _mm256_fmadd_ps(
-                            hx,
-                            qw,
-                            _mm256_add_ps(qx, _mm256_fmsub_ps(hy, qz, _mm256_mul_ps(hz, qy))),
-                        );
-                        let ny = _mm256_fmadd_ps(
-                            hy,
-                            qw,
-                            _mm256_add_ps(qy, _mm256_fmsub_ps(hz, qx, _mm256_mul_ps(hx, qz))),
-                        );
-                        let nz = _mm256_fmadd_ps(
-                            hz,
-                            qw,
-                            _mm256_add_ps(qz, _mm256_fmsub_ps(hx, qy, _mm256_mul_ps(hy, qx))),
-                        );
-                        let norm2 = _mm256_fmadd_ps(
-                            nw,
-                            nw,
-                            _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz))),
-                        );
-                        let inv = _mm256_div_ps(one, _mm256_sqrt_ps(norm2));
-                        qw = _mm256_mul_ps(nw, inv);
-                        qx = _mm256_mul_ps(nx, inv);
-                        qy = _mm256_mul_ps(ny, inv);
-                        qz = _mm256_mul_ps(nz, inv);
-                    }
-                    _mm256_storeu_ps(q, qw);
-                    _mm256_storeu_ps(q.add(L), qx);
-                    _mm256_storeu_ps(q.add(2 * L), qy);
-                    _mm256_storeu_ps(q.add(3 * L), qz);
-                    let r = matrix(qw, qx, qy, qz);
-
-                    // Forces, with the rounded mean taken out again.
-                    let inv_n = _mm256_set1_ps(1.0 / n as f32);
-                    let mean = [
-                        _mm256_mul_ps(sx, inv_n),
-                        _mm256_mul_ps(sy, inv_n),
-                        _mm256_mul_ps(sz, inv_n),
-                    ];
-                    let mut net = [zero; 3];
-                    for i in 0..n {
-                        let [gx, gy, gz, rx, ry, rz] = if i < CACHED {
-                            // Written by the first pass over this batch.
-                            cache.add(i).read()
-                        } else {
-                            let g = gather(i);
-                            [g[0], g[1], g[2], rest(i, 0), rest(i, 1), rest(i, 2)]
-                        };
-                        let (g, rr) = ([gx, gy, gz], [rx, ry, rz]);
-                        for row in 0..3 {
-                            let mut d = _mm256_sub_ps(_mm256_sub_ps(mean[row], g[row]), rr[row]);
-                            d = _mm256_fmadd_ps(r[row * 3], rx, d);
-                            d = _mm256_fmadd_ps(r[row * 3 + 1], ry, d);
-                            d = _mm256_fmadd_ps(r[row * 3 + 2], rz, d);
-                            _mm256_storeu_ps(out.add((i * 3 + row) * L), d);
-                            net[row] = _mm256_add_ps(net[row], d);
-                        }
-                    }
-                    let net = net.map(|x| _mm256_mul_ps(x, inv_n));
-                    for i in 0..n {
-                        for (row, m) in net.iter().enumerate() {
-                            let o = out.add((i * 3 + row) * L);
-                            _mm256_storeu_ps(
-                                o,
-                                _mm256_mul_ps(scale, _mm256_sub_ps(_mm256_loadu_ps(o), *m)),
-                            );
-                        }
+                    sx = _mm256_add_ps(sx, g[0]);
+                    sy = _mm256_add_ps(sy, g[1]);
+                    sz = _mm256_add_ps(sz, g[2]);
+                    for row in 0..3 {
+                        a[row * 3] = _mm256_fmadd_ps(g[row], rx, a[row * 3]);
+                        a[row * 3 + 1] = _mm256_fmadd_ps(g[row], ry, a[row * 3 + 1]);
+                        a[row * 3 + 2] = _mm256_fmadd_ps(g[row], rz, a[row * 3 + 2]);
                     }
                 }
+                let ar = model.arest.as_ptr().add(b * 6 * L);
+                let arest = |k: usize| _mm256_loadu_ps(ar.add(k * L));
+                a[0] = _mm256_add_ps(a[0], arest(0));
+                a[4] = _mm256_add_ps(a[4], arest(1));
+                a[8] = _mm256_add_ps(a[8], arest(2));
+                a[1] = _mm256_add_ps(a[1], arest(3));
+                a[3] = _mm256_add_ps(a[3], arest(3));
+                a[2] = _mm256_add_ps(a[2], arest(4));
+                a[6] = _mm256_add_ps(a[6], arest(4));
+                a[5] = _mm256_add_ps(a[5], arest(5));
+                a[7] = _mm256_add_ps(a[7], arest(5));
+                ([sx, sy, sz], a)
+            };
+
+            let one = _mm256_set1_ps(1.0);
+            let two = _mm256_set1_ps(2.0);
+            let matrix = |[w, x, y, z]: [__m256; 4]| {
+                let (xx, yy, zz) = (
+                    _mm256_mul_ps(x, x),
+                    _mm256_mul_ps(y, y),
+                    _mm256_mul_ps(z, z),
+                );
+                let (xy, xz, yz) = (
+                    _mm256_mul_ps(x, y),
+                    _mm256_mul_ps(x, z),
+                    _mm256_mul_ps(y, z),
+                );
+                let (wx, wy, wz) = (
+                    _mm256_mul_ps(w, x),
+                    _mm256_mul_ps(w, y),
+                    _mm256_mul_ps(w, z),
+                );
+                let m2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_sub_ps(p, q));
+                let p2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_add_ps(p, q));
+                [
+                    _mm256_fnmadd_ps(two, _mm256_add_ps(yy, zz), one),
+                    m2(xy, wz),
+                    p2(xz, wy),
+                    p2(xy, wz),
+                    _mm256_fnmadd_ps(two, _mm256_add_ps(xx, zz), one),
+                    m2(yz, wx),
+                    m2(xz, wy),
+                    p2(yz, wx),
+                    _mm256_fnmadd_ps(two, _mm256_add_ps(xx, yy), one),
+                ]
+            };
+            let sign = _mm256_set1_ps(-0.0);
+            let half = _mm256_set1_ps(0.5);
+            let tiny = _mm256_set1_ps(1e-30);
+            // One turn of the rotation (see `rotation`) of one batch.
+            let turn = |a: &[__m256; 9], [qw, qx, qy, qz]: [__m256; 4]| {
+                let r = matrix([qw, qx, qy, qz]);
+                let (mut wx, mut wy, mut wz, mut dot) = (zero, zero, zero, zero);
+                for k in 0..3 {
+                    let (p0, p1, p2) = (r[k], r[3 + k], r[6 + k]);
+                    let (s0, s1, s2) = (a[k], a[3 + k], a[6 + k]);
+                    wx = _mm256_add_ps(wx, _mm256_fmsub_ps(p1, s2, _mm256_mul_ps(p2, s1)));
+                    wy = _mm256_add_ps(wy, _mm256_fmsub_ps(p2, s0, _mm256_mul_ps(p0, s2)));
+                    wz = _mm256_add_ps(wz, _mm256_fmsub_ps(p0, s1, _mm256_mul_ps(p1, s0)));
+                    dot = _mm256_fmadd_ps(
+                        p0,
+                        s0,
+                        _mm256_fmadd_ps(p1, s1, _mm256_fmadd_ps(p2, s2, dot)),
+                    );
+                }
+                let f = _mm256_div_ps(half, _mm256_add_ps(_mm256_andnot_ps(sign, dot), tiny));
+                let (hx, hy, hz) = (
+                    _mm256_mul_ps(wx, f),
+                    _mm256_mul_ps(wy, f),
+                    _mm256_mul_ps(wz, f),
+                );
+                let nw = _mm256_sub_ps(
+                    qw,
+                    _mm256_fmadd_ps(hx, qx, _mm256_fmadd_ps(hy, qy, _mm256_mul_ps(hz, qz))),
+                );
+                let nx = _mm256_fmadd_ps(
+                    hx,
+                    qw,
+                    _mm256_add_ps(qx, _mm256_fmsub_ps(hy, qz, _mm256_mul_ps(hz, qy))),
+                );
+                let ny = _mm256_fmadd_ps(
+                    hy,
+                    qw,
+                    _mm256_add_ps(qy, _mm256_fmsub_ps(hz, qx, _mm256_mul_ps(hx, qz))),
+                );
+                let nz = _mm256_fmadd_ps(
+                    hz,
+                    qw,
+                    _mm256_add_ps(qz, _mm256_fmsub_ps(hx, qy, _mm256_mul_ps(hy, qx))),
+                );
+                let norm2 = _mm256_fmadd_ps(
+                    nw,
+                    nw,
+                    _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz))),
+                );
+                let inv = _mm256_div_ps(one, _mm256_sqrt_ps(norm2));
+                [
+                    _mm256_mul_ps(nw, inv),
+                    _mm256_mul_ps(nx, inv),
+                    _mm256_mul_ps(ny, inv),
+                    _mm256_mul_ps(nz, inv),
+                ]
+            };
+            let load_q =
+                |q: *const f32| unsafe { [0, 1, 2, 3].map(|c| _mm256_loadu_ps(q.add(c * L))) };
+            let store_q = |q: *mut f32, v: [__m256; 4]| unsafe {
+                for c in 0..4 {
+                    _mm256_storeu_ps(q.add(c * L), v[c]);
+                }
+            };
+
+            // Forces of batch `b` into `out`, with the rounded mean taken
+            // out again.
+            let forces = |b: usize,
+                          n: usize,
+                          sum: [__m256; 3],
+                          r: [__m256; 9],
+                          cache: *mut [__m256; 6],
+                          out: *mut f32| unsafe {
+                let (idx, offset, centre) = inputs(b);
+                let scale = _mm256_loadu_ps(model.scale.as_ptr().add(b * L));
+                let inv_n = _mm256_set1_ps(1.0 / n as f32);
+                let mean = sum.map(|s| _mm256_mul_ps(s, inv_n));
+                let mut net = [zero; 3];
+                for i in 0..n {
+                    let [gx, gy, gz, rx, ry, rz] = if i < CACHED {
+                        // Written by `moments` for this batch.
+                        cache.add(i).read()
+                    } else {
+                        let g = gather(idx, i);
+                        [
+                            g[0],
+                            g[1],
+                            g[2],
+                            rest(offset, &centre, i, 0),
+                            rest(offset, &centre, i, 1),
+                            rest(offset, &centre, i, 2),
+                        ]
+                    };
+                    let (g, rr) = ([gx, gy, gz], [rx, ry, rz]);
+                    for row in 0..3 {
+                        let mut d = _mm256_sub_ps(_mm256_sub_ps(mean[row], g[row]), rr[row]);
+                        d = _mm256_fmadd_ps(r[row * 3], rx, d);
+                        d = _mm256_fmadd_ps(r[row * 3 + 1], ry, d);
+                        d = _mm256_fmadd_ps(r[row * 3 + 2], rz, d);
+                        _mm256_storeu_ps(out.add((i * 3 + row) * L), d);
+                        net[row] = _mm256_add_ps(net[row], d);
+                    }
+                }
+                let net = net.map(|x| _mm256_mul_ps(x, inv_n));
+                for i in 0..n {
+                    for (row, m) in net.iter().enumerate() {
+                        let o = out.add((i * 3 + row) * L);
+                        _mm256_storeu_ps(
+                            o,
+                            _mm256_mul_ps(scale, _mm256_sub_ps(_mm256_loadu_ps(o), *m)),
+                        );
+                    }
+                }
+            };
+
+            // Batches two at a time: each one's arithmetic as alone, but the
+            // two rotations — a chain of dependent divisions and square roots
+            // that one batch alone waits on — turn side by side.
+            let count = range.len();
+            let mut b = range.start;
+            while b < range.end {
+                let m = GROUP.min(range.end - b);
+                let bs: [usize; GROUP] = std::array::from_fn(|k| b + k.min(m - 1));
+                let mut n = [0; GROUP];
+                let mut q = [std::ptr::null_mut(); GROUP];
+                let mut out = [std::ptr::null_mut(); GROUP];
+                let mut sum = [[zero; 3]; GROUP];
+                let mut a = [[zero; 9]; GROUP];
+                let mut p = [[zero; 4]; GROUP];
+                for k in 0..m {
+                    let (nk, qo, oo) = place(bs[k], q_all, out_all);
+                    // SAFETY: as above; the two caches are `CACHED` apart.
+                    (n[k], q[k], out[k]) =
+                        unsafe { (nk, q_all.as_mut_ptr().add(qo), out_all.as_mut_ptr().add(oo)) };
+                    (sum[k], a[k]) = moments(bs[k], nk, unsafe { caches.add(k * CACHED) });
+                    p[k] = load_q(q[k]);
+                }
+                for _ in 0..iters {
+                    // Both turns, one batch's or not (a lone batch's
+                    // second is on zeros and dropped).
+                    for k in 0..GROUP {
+                        p[k] = turn(&a[k], p[k]);
+                    }
+                }
+                for k in 0..m {
+                    store_q(q[k], p[k]);
+                    forces(
+                        bs[k],
+                        n[k],
+                        sum[k],
+                        matrix(p[k]),
+                        unsafe { caches.add(k * CACHED) },
+                        out[k],
+                    );
+                }
+                b += m;
             }
             count * L
         }
