@@ -1361,6 +1361,100 @@ mod tests {
     use crate::model::Params;
     use crate::volume::VoxelGrid;
 
+    /// A block with a hole, its model (tiles of several batches), and a
+    /// state with every vertex displaced and moving.
+    fn displaced_block() -> (Model, State) {
+        let mut grid = VoxelGrid::full([21, 19, 17], 1e-3);
+        grid.set([6, 5, 4], crate::volume::EMPTY);
+        let opts = BuildOptions {
+            capacity: Capacity {
+                elements: 1.0,
+                vertices: 1.0,
+            },
+            ..BuildOptions::plain(3)
+        };
+        let l = layout::build(&grid, &opts);
+        let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
+        let m = Model::new(&l, &[mat], Params::default()).unwrap();
+        let mut s = State::new(&m);
+        for i in 0..m.nv {
+            let x = m.rest_position(i);
+            s.u[0][i] = 3e-4 * (x[1] * 900.0).sin();
+            s.u[1][i] = 2e-4 * (x[2] * 700.0).cos() - 1e-4;
+            s.u[2][i] = 4e-4 * (x[0] * 500.0).sin();
+            s.v[0][i] = 0.02 * (x[2] * 300.0).cos();
+            s.v[1][i] = -0.01 * (x[0] * 800.0).sin();
+            s.v[2][i] = 0.03 * (x[1] * 600.0).cos();
+        }
+        (m, s)
+    }
+
+    /// Phase (a) over a run of batches gives every batch the bits it gets
+    /// alone: the kernel turns several batches' rotations side by side
+    /// (`GROUP`), and a lone batch at the end of a run must not differ.
+    #[test]
+    fn elastic_batches_together_give_the_bits_of_each_alone() {
+        let (m, s) = displaced_block();
+        assert!(m.batches.len() > 9, "{} batches", m.batches.len());
+        let (mut a, mut b) = (s.clone(), s);
+        let (mut wa, mut wb) = (Workspace::new(&m), Workspace::new(&m));
+        for _ in 0..3 {
+            elastic_batches(&m, &mut a, &mut wa, 0..m.batches.len());
+            for k in 0..m.batches.len() {
+                elastic_batches(&m, &mut b, &mut wb, k..k + 1);
+            }
+        }
+        assert!(wa.out.iter().any(|&f| f != 0.0));
+        let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&wa.out), bits(&wb.out));
+        assert_eq!(bits(&a.q), bits(&b.q));
+    }
+
+    /// Phase (d) with each tile's ranges taken in its pass gives the bits
+    /// of the update and then the ranges in a pass of their own.
+    #[test]
+    fn update_with_tile_ranges_gives_the_bits_of_two_passes() {
+        let (m, s) = displaced_block();
+        assert!(m.tiles.len() > 1);
+        let odd = m
+            .tiles
+            .iter()
+            .any(|t| (t.vertices.1 - t.vertices.0) % L as u32 != 0);
+        assert!(odd, "a tile whose vertex count is not a multiple of 8");
+        let mut ws = Workspace::new(&m);
+        let (mut a, mut b) = (s.clone(), s);
+        elastic(&m, &mut a, &mut ws);
+        summation(&m, &mut ws);
+        let tiles = m.tiles.len();
+        {
+            let (mut span, tile_u) = Span::all(&mut a);
+            update_tiles(&m, &mut span, &ws.force, 0..m.nv, tile_u, 0..tiles);
+        }
+        {
+            let (mut span, tile_u) = Span::all(&mut b);
+            if kernel() == Kernel::Portable {
+                update_body::<false>(&m, &mut span, &ws.force, 0..m.nv);
+            } else {
+                update_body::<true>(&m, &mut span, &ws.force, 0..m.nv);
+            }
+            tile_ranges_into(&m, &span, tile_u, 0..tiles);
+        }
+        let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        for c in 0..3 {
+            assert_eq!(bits(&a.u[c]), bits(&b.u[c]));
+            assert_eq!(bits(&a.v[c]), bits(&b.v[c]));
+        }
+        let flat = |t: &[[[f32; 3]; 2]]| {
+            t.iter()
+                .flatten()
+                .flatten()
+                .map(|f| f.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(flat(&a.tile_u), flat(&b.tile_u));
+        assert!(a.tile_u.iter().all(|r| (0..3).all(|c| r[0][c] <= r[1][c])));
+    }
+
     /// The portable kernel and the one this processor runs agree: tests
     /// elsewhere only exercise the latter here.
     #[test]
