@@ -251,6 +251,10 @@ impl Pieces {
 #[cfg(target_arch = "x86_64")]
 const CACHED: usize = 48;
 
+/// Batches whose rotations phase (a) turns side by side.
+#[cfg(target_arch = "x86_64")]
+const GROUP: usize = 4;
+
 /// Defines phase (a) in AVX2 + FMA intrinsics — the same arithmetic as
 /// [`elastic_body`], eight elements per register — for a set of target
 /// features: AVX2 + FMA, and again with AVX-512VL, whose 32 registers
@@ -273,210 +277,281 @@ macro_rules! elastic_x86 {
             let (ux, uy, uz) = (u[0].as_ptr(), u[1].as_ptr(), u[2].as_ptr());
             let zero = _mm256_setzero_ps();
             let h = _mm256_set1_ps(model.voxel_size as f32);
-            let mut cache = [[zero; 6]; CACHED];
-            let count = range.len();
-            for b in range {
+            // One per batch of a pair. Written for vertex `i` of a batch
+            // before it is read for that batch (both passes run `i` below
+            // `n` and `CACHED`), so left unset: zeroing them was a memset
+            // on every call.
+            let mut caches = std::mem::MaybeUninit::<[[[__m256; 6]; CACHED]; GROUP]>::uninit();
+            let caches = caches.as_mut_ptr() as *mut [__m256; 6];
+            // Batch `b`'s vertex count, and the offsets of its rotation in
+            // `q_all` and of its first slot in `out_all` (checked).
+            let place = |b: usize, q_all: &[f32], out_all: &[f32]| {
                 let batch = model.batches[b];
                 let n = batch.n as usize;
-                let s0 = batch.slot0 as usize;
-                let (qo, oo) = at.of(b, s0, n, q_all, out_all);
-                // SAFETY: `Pieces::of` checked that batch `b`'s rotation
-                // (`4 · LANES` from `qo`) and slots (`n · 3 · LANES` from `oo`)
-                // are inside `q_all` and `out_all`. `Model::new` sizes `idx`
-                // and `offset` to `slots · LANES` and `slots · 3 · LANES`,
-                // `arest` to `batches · 6 · LANES`, `centre` to
-                // `batches · 3 · LANES` and `scale` to `batches · LANES`;
-                // batch `b` (below the batch count) owns slots
-                // `slot0..slot0 + n`. Every index in `idx` is below the length
-                // of the displacement arrays (vertices plus the dummy), and
-                // below 2^31 so the signed gather offsets are right.
-                unsafe {
-                    let idx = model.idx.as_ptr().add(s0 * L) as *const __m256i;
-                    let offset = model.offset.as_ptr().add(s0 * 3 * L);
-                    let centre = model.centre.as_ptr().add(b * 3 * L);
-                    let centre = [0, 1, 2].map(|c| _mm256_loadu_ps(centre.add(c * L)));
-                    let out = out_all.as_mut_ptr().add(oo);
-                    let q = q_all.as_mut_ptr().add(qo);
-                    let ar = model.arest.as_ptr().add(b * 6 * L);
-                    let scale = _mm256_loadu_ps(model.scale.as_ptr().add(b * L));
-                    let gather = |i: usize| {
-                        let id = _mm256_loadu_si256(idx.add(i));
-                        [
-                            _mm256_i32gather_ps::<4>(ux, id),
-                            _mm256_i32gather_ps::<4>(uy, id),
-                            _mm256_i32gather_ps::<4>(uz, id),
-                        ]
-                    };
-                    // R0 = (offset − centre) · h, as `build::rest_offset`.
-                    let rest = |i: usize, c: usize| {
-                        let o = _mm_loadu_si128(offset.add((i * 3 + c) * L) as *const __m128i);
-                        let o = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(o));
-                        _mm256_mul_ps(_mm256_sub_ps(o, centre[c]), h)
-                    };
-
-                    // Σ u and A = Arest + Σ u R0ᵀ.
-                    let (mut sx, mut sy, mut sz) = (zero, zero, zero);
-                    let mut a = [zero; 9];
-                    for i in 0..n {
-                        let g = gather(i);
-                        let (rx, ry, rz) = (rest(i, 0), rest(i, 1), rest(i, 2));
-                        if i < CACHED {
-                            cache[i] = [g[0], g[1], g[2], rx, ry, rz];
-                        }
-                        sx = _mm256_add_ps(sx, g[0]);
-                        sy = _mm256_add_ps(sy, g[1]);
-                        sz = _mm256_add_ps(sz, g[2]);
-                        for row in 0..3 {
-                            a[row * 3] = _mm256_fmadd_ps(g[row], rx, a[row * 3]);
-                            a[row * 3 + 1] = _mm256_fmadd_ps(g[row], ry, a[row * 3 + 1]);
-                            a[row * 3 + 2] = _mm256_fmadd_ps(g[row], rz, a[row * 3 + 2]);
-                        }
+                let (qo, oo) = at.of(b, batch.slot0 as usize, n, q_all, out_all);
+                (n, qo, oo)
+            };
+            // SAFETY (of the closures' unsafe blocks below): `Pieces::of`
+            // (in `place`) checked that batch `b`'s rotation (`4 · LANES`
+            // from `qo`) and slots (`n · 3 · LANES` from `oo`) are inside
+            // `q_all` and `out_all`. `Model::new` sizes `idx` and `offset`
+            // to `slots · LANES` and `slots · 3 · LANES`, `arest` to
+            // `batches · 6 · LANES`, `centre` to `batches · 3 · LANES` and
+            // `scale` to `batches · LANES`; batch `b` (below the batch
+            // count) owns slots `slot0..slot0 + n`. Every index in `idx` is
+            // below the length of the displacement arrays (vertices plus
+            // the dummy), and below 2^31 so the signed gather offsets are
+            // right. `cache` (one of `caches`) has `CACHED` entries, each
+            // written for vertex `i < CACHED` in `moments` before `forces`
+            // reads it for the same batch.
+            let gather = |idx: *const __m256i, i: usize| unsafe {
+                let id = _mm256_loadu_si256(idx.add(i));
+                [
+                    _mm256_i32gather_ps::<4>(ux, id),
+                    _mm256_i32gather_ps::<4>(uy, id),
+                    _mm256_i32gather_ps::<4>(uz, id),
+                ]
+            };
+            // R0 = (offset − centre) · h, as `build::rest_offset`.
+            let rest = |offset: *const u16, centre: &[__m256; 3], i: usize, c: usize| unsafe {
+                let o = _mm_loadu_si128(offset.add((i * 3 + c) * L) as *const __m128i);
+                let o = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(o));
+                _mm256_mul_ps(_mm256_sub_ps(o, centre[c]), h)
+            };
+            let inputs = |b: usize| unsafe {
+                let s0 = model.batches[b].slot0 as usize;
+                let idx = model.idx.as_ptr().add(s0 * L) as *const __m256i;
+                let offset = model.offset.as_ptr().add(s0 * 3 * L);
+                let centre = model.centre.as_ptr().add(b * 3 * L);
+                let centre = [0, 1, 2].map(|c| _mm256_loadu_ps(centre.add(c * L)));
+                (idx, offset, centre)
+            };
+            // Σ u and A = Arest + Σ u R0ᵀ of batch `b` (`n` vertices).
+            let moments = |b: usize, n: usize, cache: *mut [__m256; 6]| unsafe {
+                let (idx, offset, centre) = inputs(b);
+                let (mut sx, mut sy, mut sz) = (zero, zero, zero);
+                let mut a = [zero; 9];
+                for i in 0..n {
+                    let g = gather(idx, i);
+                    let (rx, ry, rz) = (
+                        rest(offset, &centre, i, 0),
+                        rest(offset, &centre, i, 1),
+                        rest(offset, &centre, i, 2),
+                    );
+                    if i < CACHED {
+                        cache.add(i).write([g[0], g[1], g[2], rx, ry, rz]);
                     }
-                    let arest = |k: usize| _mm256_loadu_ps(ar.add(k * L));
-                    a[0] = _mm256_add_ps(a[0], arest(0));
-                    a[4] = _mm256_add_ps(a[4], arest(1));
-                    a[8] = _mm256_add_ps(a[8], arest(2));
-                    a[1] = _mm256_add_ps(a[1], arest(3));
-                    a[3] = _mm256_add_ps(a[3], arest(3));
-                    a[2] = _mm256_add_ps(a[2], arest(4));
-                    a[6] = _mm256_add_ps(a[6], arest(4));
-                    a[5] = _mm256_add_ps(a[5], arest(5));
-                    a[7] = _mm256_add_ps(a[7], arest(5));
-
-                    // Rotation, warm-started (see `rotation`).
-                    let mut qw = _mm256_loadu_ps(q);
-                    let mut qx = _mm256_loadu_ps(q.add(L));
-                    let mut qy = _mm256_loadu_ps(q.add(2 * L));
-                    let mut qz = _mm256_loadu_ps(q.add(3 * L));
-                    let one = _mm256_set1_ps(1.0);
-                    let two = _mm256_set1_ps(2.0);
-                    let matrix = |w: __m256, x: __m256, y: __m256, z: __m256| {
-                        let (xx, yy, zz) = (
-                            _mm256_mul_ps(x, x),
-                            _mm256_mul_ps(y, y),
-                            _mm256_mul_ps(z, z),
-                        );
-                        let (xy, xz, yz) = (
-                            _mm256_mul_ps(x, y),
-                            _mm256_mul_ps(x, z),
-                            _mm256_mul_ps(y, z),
-                        );
-                        let (wx, wy, wz) = (
-                            _mm256_mul_ps(w, x),
-                            _mm256_mul_ps(w, y),
-                            _mm256_mul_ps(w, z),
-                        );
-                        let m2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_sub_ps(p, q));
-                        let p2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_add_ps(p, q));
-                        [
-                            _mm256_fnmadd_ps(two, _mm256_add_ps(yy, zz), one),
-                            m2(xy, wz),
-                            p2(xz, wy),
-                            p2(xy, wz),
-                            _mm256_fnmadd_ps(two, _mm256_add_ps(xx, zz), one),
-                            m2(yz, wx),
-                            m2(xz, wy),
-                            p2(yz, wx),
-                            _mm256_fnmadd_ps(two, _mm256_add_ps(xx, yy), one),
-                        ]
-                    };
-                    let sign = _mm256_set1_ps(-0.0);
-                    let half = _mm256_set1_ps(0.5);
-                    let tiny = _mm256_set1_ps(1e-30);
-                    for _ in 0..iters {
-                        let r = matrix(qw, qx, qy, qz);
-                        let (mut wx, mut wy, mut wz, mut dot) = (zero, zero, zero, zero);
-                        for k in 0..3 {
-                            let (p0, p1, p2) = (r[k], r[3 + k], r[6 + k]);
-                            let (s0, s1, s2) = (a[k], a[3 + k], a[6 + k]);
-                            wx = _mm256_add_ps(wx, _mm256_fmsub_ps(p1, s2, _mm256_mul_ps(p2, s1)));
-                            wy = _mm256_add_ps(wy, _mm256_fmsub_ps(p2, s0, _mm256_mul_ps(p0, s2)));
-                            wz = _mm256_add_ps(wz, _mm256_fmsub_ps(p0, s1, _mm256_mul_ps(p1, s0)));
-                            dot = _mm256_fmadd_ps(
-                                p0,
-                                s0,
-                                _mm256_fmadd_ps(p1, s1, _mm256_fmadd_ps(p2, s2, dot)),
-                            );
-                        }
-                        let f =
-                            _mm256_div_ps(half, _mm256_add_ps(_mm256_andnot_ps(sign, dot), tiny));
-                        let (hx, hy, hz) = (
-                            _mm256_mul_ps(wx, f),
-                            _mm256_mul_ps(wy, f),
-                            _mm256_mul_ps(wz, f),
-                        );
-                        let nw = _mm256_sub_ps(
-                            qw,
-                            _mm256_fmadd_ps(hx, qx, _mm256_fmadd_ps(hy, qy, _mm256_mul_ps(hz, qz))),
-                        );
-                        let nx = _mm256_fmadd_ps(
-                            hx,
-                            qw,
-                            _mm256_add_ps(qx, _mm256_fmsub_ps(hy, qz, _mm256_mul_ps(hz, qy))),
-                        );
-                        let ny = _mm256_fmadd_ps(
-                            hy,
-                            qw,
-                            _mm256_add_ps(qy, _mm256_fmsub_ps(hz, qx, _mm256_mul_ps(hx, qz))),
-                        );
-                        let nz = _mm256_fmadd_ps(
-                            hz,
-                            qw,
-                            _mm256_add_ps(qz, _mm256_fmsub_ps(hx, qy, _mm256_mul_ps(hy, qx))),
-                        );
-                        let norm2 = _mm256_fmadd_ps(
-                            nw,
-                            nw,
-                            _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz))),
-                        );
-                        let inv = _mm256_div_ps(one, _mm256_sqrt_ps(norm2));
-                        qw = _mm256_mul_ps(nw, inv);
-                        qx = _mm256_mul_ps(nx, inv);
-                        qy = _mm256_mul_ps(ny, inv);
-                        qz = _mm256_mul_ps(nz, inv);
-                    }
-                    _mm256_storeu_ps(q, qw);
-                    _mm256_storeu_ps(q.add(L), qx);
-                    _mm256_storeu_ps(q.add(2 * L), qy);
-                    _mm256_storeu_ps(q.add(3 * L), qz);
-                    let r = matrix(qw, qx, qy, qz);
-
-                    // Forces, with the rounded mean taken out again.
-                    let inv_n = _mm256_set1_ps(1.0 / n as f32);
-                    let mean = [
-                        _mm256_mul_ps(sx, inv_n),
-                        _mm256_mul_ps(sy, inv_n),
-                        _mm256_mul_ps(sz, inv_n),
-                    ];
-                    let mut net = [zero; 3];
-                    for i in 0..n {
-                        let [gx, gy, gz, rx, ry, rz] = if i < CACHED {
-                            cache[i]
-                        } else {
-                            let g = gather(i);
-                            [g[0], g[1], g[2], rest(i, 0), rest(i, 1), rest(i, 2)]
-                        };
-                        let (g, rr) = ([gx, gy, gz], [rx, ry, rz]);
-                        for row in 0..3 {
-                            let mut d = _mm256_sub_ps(_mm256_sub_ps(mean[row], g[row]), rr[row]);
-                            d = _mm256_fmadd_ps(r[row * 3], rx, d);
-                            d = _mm256_fmadd_ps(r[row * 3 + 1], ry, d);
-                            d = _mm256_fmadd_ps(r[row * 3 + 2], rz, d);
-                            _mm256_storeu_ps(out.add((i * 3 + row) * L), d);
-                            net[row] = _mm256_add_ps(net[row], d);
-                        }
-                    }
-                    let net = net.map(|x| _mm256_mul_ps(x, inv_n));
-                    for i in 0..n {
-                        for (row, m) in net.iter().enumerate() {
-                            let o = out.add((i * 3 + row) * L);
-                            _mm256_storeu_ps(
-                                o,
-                                _mm256_mul_ps(scale, _mm256_sub_ps(_mm256_loadu_ps(o), *m)),
-                            );
-                        }
+                    sx = _mm256_add_ps(sx, g[0]);
+                    sy = _mm256_add_ps(sy, g[1]);
+                    sz = _mm256_add_ps(sz, g[2]);
+                    for row in 0..3 {
+                        a[row * 3] = _mm256_fmadd_ps(g[row], rx, a[row * 3]);
+                        a[row * 3 + 1] = _mm256_fmadd_ps(g[row], ry, a[row * 3 + 1]);
+                        a[row * 3 + 2] = _mm256_fmadd_ps(g[row], rz, a[row * 3 + 2]);
                     }
                 }
+                let ar = model.arest.as_ptr().add(b * 6 * L);
+                let arest = |k: usize| _mm256_loadu_ps(ar.add(k * L));
+                a[0] = _mm256_add_ps(a[0], arest(0));
+                a[4] = _mm256_add_ps(a[4], arest(1));
+                a[8] = _mm256_add_ps(a[8], arest(2));
+                a[1] = _mm256_add_ps(a[1], arest(3));
+                a[3] = _mm256_add_ps(a[3], arest(3));
+                a[2] = _mm256_add_ps(a[2], arest(4));
+                a[6] = _mm256_add_ps(a[6], arest(4));
+                a[5] = _mm256_add_ps(a[5], arest(5));
+                a[7] = _mm256_add_ps(a[7], arest(5));
+                ([sx, sy, sz], a)
+            };
+
+            let one = _mm256_set1_ps(1.0);
+            let two = _mm256_set1_ps(2.0);
+            let matrix = |[w, x, y, z]: [__m256; 4]| {
+                let (xx, yy, zz) = (
+                    _mm256_mul_ps(x, x),
+                    _mm256_mul_ps(y, y),
+                    _mm256_mul_ps(z, z),
+                );
+                let (xy, xz, yz) = (
+                    _mm256_mul_ps(x, y),
+                    _mm256_mul_ps(x, z),
+                    _mm256_mul_ps(y, z),
+                );
+                let (wx, wy, wz) = (
+                    _mm256_mul_ps(w, x),
+                    _mm256_mul_ps(w, y),
+                    _mm256_mul_ps(w, z),
+                );
+                let m2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_sub_ps(p, q));
+                let p2 = |p: __m256, q: __m256| _mm256_mul_ps(two, _mm256_add_ps(p, q));
+                [
+                    _mm256_fnmadd_ps(two, _mm256_add_ps(yy, zz), one),
+                    m2(xy, wz),
+                    p2(xz, wy),
+                    p2(xy, wz),
+                    _mm256_fnmadd_ps(two, _mm256_add_ps(xx, zz), one),
+                    m2(yz, wx),
+                    m2(xz, wy),
+                    p2(yz, wx),
+                    _mm256_fnmadd_ps(two, _mm256_add_ps(xx, yy), one),
+                ]
+            };
+            let sign = _mm256_set1_ps(-0.0);
+            let half = _mm256_set1_ps(0.5);
+            let tiny = _mm256_set1_ps(1e-30);
+            // One turn of the rotation (see `rotation`) of one batch.
+            let turn = |a: &[__m256; 9], [qw, qx, qy, qz]: [__m256; 4]| {
+                let r = matrix([qw, qx, qy, qz]);
+                let (mut wx, mut wy, mut wz, mut dot) = (zero, zero, zero, zero);
+                for k in 0..3 {
+                    let (p0, p1, p2) = (r[k], r[3 + k], r[6 + k]);
+                    let (s0, s1, s2) = (a[k], a[3 + k], a[6 + k]);
+                    wx = _mm256_add_ps(wx, _mm256_fmsub_ps(p1, s2, _mm256_mul_ps(p2, s1)));
+                    wy = _mm256_add_ps(wy, _mm256_fmsub_ps(p2, s0, _mm256_mul_ps(p0, s2)));
+                    wz = _mm256_add_ps(wz, _mm256_fmsub_ps(p0, s1, _mm256_mul_ps(p1, s0)));
+                    dot = _mm256_fmadd_ps(
+                        p0,
+                        s0,
+                        _mm256_fmadd_ps(p1, s1, _mm256_fmadd_ps(p2, s2, dot)),
+                    );
+                }
+                let f = _mm256_div_ps(half, _mm256_add_ps(_mm256_andnot_ps(sign, dot), tiny));
+                let (hx, hy, hz) = (
+                    _mm256_mul_ps(wx, f),
+                    _mm256_mul_ps(wy, f),
+                    _mm256_mul_ps(wz, f),
+                );
+                let nw = _mm256_sub_ps(
+                    qw,
+                    _mm256_fmadd_ps(hx, qx, _mm256_fmadd_ps(hy, qy, _mm256_mul_ps(hz, qz))),
+                );
+                let nx = _mm256_fmadd_ps(
+                    hx,
+                    qw,
+                    _mm256_add_ps(qx, _mm256_fmsub_ps(hy, qz, _mm256_mul_ps(hz, qy))),
+                );
+                let ny = _mm256_fmadd_ps(
+                    hy,
+                    qw,
+                    _mm256_add_ps(qy, _mm256_fmsub_ps(hz, qx, _mm256_mul_ps(hx, qz))),
+                );
+                let nz = _mm256_fmadd_ps(
+                    hz,
+                    qw,
+                    _mm256_add_ps(qz, _mm256_fmsub_ps(hx, qy, _mm256_mul_ps(hy, qx))),
+                );
+                let norm2 = _mm256_fmadd_ps(
+                    nw,
+                    nw,
+                    _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz))),
+                );
+                let inv = _mm256_div_ps(one, _mm256_sqrt_ps(norm2));
+                [
+                    _mm256_mul_ps(nw, inv),
+                    _mm256_mul_ps(nx, inv),
+                    _mm256_mul_ps(ny, inv),
+                    _mm256_mul_ps(nz, inv),
+                ]
+            };
+            let load_q =
+                |q: *const f32| unsafe { [0, 1, 2, 3].map(|c| _mm256_loadu_ps(q.add(c * L))) };
+            let store_q = |q: *mut f32, v: [__m256; 4]| unsafe {
+                for c in 0..4 {
+                    _mm256_storeu_ps(q.add(c * L), v[c]);
+                }
+            };
+
+            // Forces of batch `b` into `out`, with the rounded mean taken
+            // out again.
+            let forces = |b: usize,
+                          n: usize,
+                          sum: [__m256; 3],
+                          r: [__m256; 9],
+                          cache: *mut [__m256; 6],
+                          out: *mut f32| unsafe {
+                let (idx, offset, centre) = inputs(b);
+                let scale = _mm256_loadu_ps(model.scale.as_ptr().add(b * L));
+                let inv_n = _mm256_set1_ps(1.0 / n as f32);
+                let mean = sum.map(|s| _mm256_mul_ps(s, inv_n));
+                let mut net = [zero; 3];
+                for i in 0..n {
+                    let [gx, gy, gz, rx, ry, rz] = if i < CACHED {
+                        // Written by `moments` for this batch.
+                        cache.add(i).read()
+                    } else {
+                        let g = gather(idx, i);
+                        [
+                            g[0],
+                            g[1],
+                            g[2],
+                            rest(offset, &centre, i, 0),
+                            rest(offset, &centre, i, 1),
+                            rest(offset, &centre, i, 2),
+                        ]
+                    };
+                    let (g, rr) = ([gx, gy, gz], [rx, ry, rz]);
+                    for row in 0..3 {
+                        let mut d = _mm256_sub_ps(_mm256_sub_ps(mean[row], g[row]), rr[row]);
+                        d = _mm256_fmadd_ps(r[row * 3], rx, d);
+                        d = _mm256_fmadd_ps(r[row * 3 + 1], ry, d);
+                        d = _mm256_fmadd_ps(r[row * 3 + 2], rz, d);
+                        _mm256_storeu_ps(out.add((i * 3 + row) * L), d);
+                        net[row] = _mm256_add_ps(net[row], d);
+                    }
+                }
+                let net = net.map(|x| _mm256_mul_ps(x, inv_n));
+                for i in 0..n {
+                    for (row, m) in net.iter().enumerate() {
+                        let o = out.add((i * 3 + row) * L);
+                        _mm256_storeu_ps(
+                            o,
+                            _mm256_mul_ps(scale, _mm256_sub_ps(_mm256_loadu_ps(o), *m)),
+                        );
+                    }
+                }
+            };
+
+            // Batches two at a time: each one's arithmetic as alone, but the
+            // two rotations — a chain of dependent divisions and square roots
+            // that one batch alone waits on — turn side by side.
+            let count = range.len();
+            let mut b = range.start;
+            while b < range.end {
+                let m = GROUP.min(range.end - b);
+                let bs: [usize; GROUP] = std::array::from_fn(|k| b + k.min(m - 1));
+                let mut n = [0; GROUP];
+                let mut q = [std::ptr::null_mut(); GROUP];
+                let mut out = [std::ptr::null_mut(); GROUP];
+                let mut sum = [[zero; 3]; GROUP];
+                let mut a = [[zero; 9]; GROUP];
+                let mut p = [[zero; 4]; GROUP];
+                for k in 0..m {
+                    let (nk, qo, oo) = place(bs[k], q_all, out_all);
+                    // SAFETY: as above; the two caches are `CACHED` apart.
+                    (n[k], q[k], out[k]) =
+                        unsafe { (nk, q_all.as_mut_ptr().add(qo), out_all.as_mut_ptr().add(oo)) };
+                    (sum[k], a[k]) = moments(bs[k], nk, unsafe { caches.add(k * CACHED) });
+                    p[k] = load_q(q[k]);
+                }
+                for _ in 0..iters {
+                    // Both turns, one batch's or not (a lone batch's
+                    // second is on zeros and dropped).
+                    for k in 0..GROUP {
+                        p[k] = turn(&a[k], p[k]);
+                    }
+                }
+                for k in 0..m {
+                    store_q(q[k], p[k]);
+                    forces(
+                        bs[k],
+                        n[k],
+                        sum[k],
+                        matrix(p[k]),
+                        unsafe { caches.add(k * CACHED) },
+                        out[k],
+                    );
+                }
+                b += m;
             }
             count * L
         }
@@ -683,22 +758,30 @@ pub fn summation(model: &Model, ws: &mut Workspace) -> usize {
 #[inline(always)]
 pub(crate) fn sum_vertex(model: &Model, out: &[f32], v: usize) -> ([f32; 3], usize) {
     let (a, b) = (model.inc_start[v] as usize, model.inc_end[v] as usize);
+    let list = &model.inc[a..b];
+    (sum_list(out, list), list.len())
+}
+
+/// The sum of the forces at the incidences `list`, in its order, each
+/// component from 0: `((0 + f₀) + f₁) + …`.
+#[inline(always)]
+fn sum_list(out: &[f32], list: &[u32]) -> [f32; 3] {
+    debug_assert!(list.iter().all(|&o| o as usize + 2 * L < out.len()));
     let (mut x, mut y, mut z) = (0f32, 0f32, 0f32);
-    for &o in &model.inc[a..b] {
-        let o = o as usize;
-        debug_assert!(o + 2 * L < out.len());
+    let at = |o: u32, c: usize| {
         // SAFETY: every incidence is written (by `Model::new` and the
         // edits) as the offset of a slot's x component,
         // `slot · 3 · LANES + lane`, with the slot below `slot_cap`, and
         // the buffer is `slot_cap · 3 · LANES` long (checked by
         // `check_workspace`), so `o + 2·LANES` is inside it.
-        unsafe {
-            x += *out.get_unchecked(o);
-            y += *out.get_unchecked(o + L);
-            z += *out.get_unchecked(o + 2 * L);
-        }
+        unsafe { *out.get_unchecked(o as usize + c * L) }
+    };
+    for &o in list {
+        x += at(o, 0);
+        y += at(o, 1);
+        z += at(o, 2);
     }
-    ([x, y, z], b - a)
+    [x, y, z]
 }
 
 /// Phase (c) for the deferred vertices (those made or joined by topology
@@ -777,14 +860,18 @@ pub(crate) fn summation_into(
     [fx, fy, fz]: [&mut [f32]; 3],
     range: std::ops::Range<usize>,
 ) -> usize {
-    let v0 = range.start;
+    let n = range.len();
+    let (starts, ends) = (&model.inc_start[range.clone()], &model.inc_end[range]);
+    let (fx, fy, fz) = (&mut fx[..n], &mut fy[..n], &mut fz[..n]);
+    let inc = &model.inc[..];
     let mut terms = 0;
-    for v in range {
-        let (f, n) = sum_vertex(model, out, v);
-        fx[v - v0] = f[0];
-        fy[v - v0] = f[1];
-        fz[v - v0] = f[2];
-        terms += n;
+    for i in 0..n {
+        let list = &inc[starts[i] as usize..ends[i] as usize];
+        let f = sum_list(out, list);
+        fx[i] = f[0];
+        fy[i] = f[1];
+        fz[i] = f[2];
+        terms += list.len();
     }
     terms
 }
@@ -831,36 +918,152 @@ pub fn update(model: &Model, state: &mut State, ws: &Workspace) -> usize {
 pub(crate) fn update_checked(model: &Model, state: &mut State, ws: &Workspace) -> usize {
     let tiles = model.tiles.len();
     let (mut span, tile_u) = Span::all(state);
-    update_span(model, &mut span, &ws.force, 0..model.nv);
-    tile_ranges_into(model, &span, tile_u, 0..tiles);
+    update_tiles(model, &mut span, &ws.force, 0..model.nv, tile_u, 0..tiles);
     model.nv
 }
 
-/// Phase (d) for the vertices `range` of `span`.
-pub(crate) fn update_span(
+/// Phase (d) for the vertices `range` of `span`, and the displacement
+/// ranges of tiles `tiles` (whose vertices lie in `range`) into `tile_u`,
+/// the piece of `State::tile_u` that begins at `tiles.start`: what
+/// [`update_body`] and then [`tile_ranges_into`] give, bit for bit, with
+/// each tile's ranges taken as its displacements are written (one pass
+/// over them, not two).
+///
+/// # Panics
+///
+/// When a tile's vertices are not inside `range` or tiles overlap.
+pub(crate) fn update_tiles(
     model: &Model,
     span: &mut Span,
     force: &[Vec<f32>; 3],
     range: std::ops::Range<usize>,
+    tile_u: &mut [[[f32; 3]; 2]],
+    tiles: std::ops::Range<usize>,
 ) {
     #[cfg(target_arch = "x86_64")]
     if kernel() != Kernel::Portable {
         // SAFETY: a kernel other than the portable one is chosen only where
         // the processor has AVX2 and FMA (`Kernel::available`).
-        return unsafe { update_avx2(model, span, force, range) };
+        return unsafe { update_tiles_avx2(model, span, force, range, tile_u, tiles) };
     }
-    update_body::<false>(model, span, force, range)
+    update_body::<false>(model, span, force, range);
+    tile_ranges_into(model, span, tile_u, tiles);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn update_avx2(
+fn update_tiles_avx2(
     model: &Model,
     span: &mut Span,
     force: &[Vec<f32>; 3],
     range: std::ops::Range<usize>,
+    tile_u: &mut [[[f32; 3]; 2]],
+    tiles: std::ops::Range<usize>,
 ) {
-    update_body::<true>(model, span, force, range)
+    let mut at = range.start;
+    let t0 = tiles.start;
+    for t in tiles {
+        let (v0, v1) = (
+            model.tiles[t].vertices.0 as usize,
+            model.tiles[t].vertices.1 as usize,
+        );
+        assert!(
+            at <= v0 && v0 <= v1 && v1 <= range.end,
+            "a tile's vertices outside the update's range"
+        );
+        // Vertices between tiles (if any), then the tile's.
+        update_body::<true>(model, span, force, at..v0);
+        tile_u[t - t0] = update_ranged_avx2(model, span, force, v0..v1);
+        at = v1;
+    }
+    update_body::<true>(model, span, force, at..range.end);
+}
+
+/// [`update_body`] with FMA for vertices `range` in eight-lane registers,
+/// returning their displacements' ranges as [`min_max`] takes them: the
+/// same lanes (vertex `k` of the range in lane `k mod 8`, the remainder
+/// in lanes from 0), the same compare-and-select (`minps(x, lo)` is
+/// `x < lo ? x : lo`), the same fold.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn update_ranged_avx2(
+    model: &Model,
+    span: &mut Span,
+    force: &[Vec<f32>; 3],
+    range: std::ops::Range<usize>,
+) -> [[f32; 3]; 2] {
+    use std::arch::x86_64::*;
+    let dt = model.params.timestep as f32;
+    let g = model.params.gravity.map(|x| x as f32);
+    let n = range.len();
+    let (im, free, damp) = (
+        &model.inv_mass[range.clone()],
+        &model.free[range.clone()],
+        &model.damp[range.clone()],
+    );
+    let local = range.start - span.base..range.end - span.base;
+    let mut out = [[0f32; 3]; 2];
+    let dtv = _mm256_set1_ps(dt);
+    for c in 0..3 {
+        let (u, v, f) = (
+            &mut span.u[c][local.clone()],
+            &mut span.v[c][local.clone()],
+            &force[c][range.clone()],
+        );
+        let gc = _mm256_set1_ps(g[c]);
+        let mut lo = _mm256_set1_ps(f32::INFINITY);
+        let mut hi = _mm256_set1_ps(f32::NEG_INFINITY);
+        let whole = n - n % L;
+        let mut i = 0;
+        while i < whole {
+            // SAFETY: `i + 8 <= whole <= n`, and every slice here is `n`
+            // long (all cut to `range`).
+            unsafe {
+                let fr = _mm256_loadu_ps(free.as_ptr().add(i));
+                let acc = _mm256_fmadd_ps(
+                    _mm256_loadu_ps(f.as_ptr().add(i)),
+                    _mm256_loadu_ps(im.as_ptr().add(i)),
+                    _mm256_mul_ps(gc, fr),
+                );
+                let vel = _mm256_mul_ps(
+                    _mm256_fmadd_ps(dtv, acc, _mm256_loadu_ps(v.as_ptr().add(i))),
+                    _mm256_loadu_ps(damp.as_ptr().add(i)),
+                );
+                _mm256_storeu_ps(v.as_mut_ptr().add(i), vel);
+                let un = _mm256_fmadd_ps(
+                    _mm256_mul_ps(dtv, fr),
+                    vel,
+                    _mm256_loadu_ps(u.as_ptr().add(i)),
+                );
+                _mm256_storeu_ps(u.as_mut_ptr().add(i), un);
+                lo = _mm256_min_ps(un, lo);
+                hi = _mm256_max_ps(un, hi);
+            }
+            i += L;
+        }
+        let (mut lo_l, mut hi_l) = ([0f32; L], [0f32; L]);
+        // SAFETY: each array holds eight `f32`.
+        unsafe {
+            _mm256_storeu_ps(lo_l.as_mut_ptr(), lo);
+            _mm256_storeu_ps(hi_l.as_mut_ptr(), hi);
+        }
+        for (l, i) in (whole..n).enumerate() {
+            let acc = f[i].mul_add(im[i], g[c] * free[i]);
+            let vel = dt.mul_add(acc, v[i]) * damp[i];
+            v[i] = vel;
+            let x = (dt * free[i]).mul_add(vel, u[i]);
+            u[i] = x;
+            lo_l[l] = if x < lo_l[l] { x } else { lo_l[l] };
+            hi_l[l] = if x > hi_l[l] { x } else { hi_l[l] };
+        }
+        out[0][c] = lo_l
+            .iter()
+            .fold(f32::INFINITY, |a, &b| if b < a { b } else { a });
+        out[1][c] = hi_l
+            .iter()
+            .fold(f32::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+    }
+    out
 }
 
 #[inline(always)]
@@ -1168,6 +1371,100 @@ mod tests {
     use crate::model::Material;
     use crate::model::Params;
     use crate::volume::VoxelGrid;
+
+    /// A block with a hole, its model (tiles of several batches), and a
+    /// state with every vertex displaced and moving.
+    fn displaced_block() -> (Model, State) {
+        let mut grid = VoxelGrid::full([21, 19, 17], 1e-3);
+        grid.set([6, 5, 4], crate::volume::EMPTY);
+        let opts = BuildOptions {
+            capacity: Capacity {
+                elements: 1.0,
+                vertices: 1.0,
+            },
+            ..BuildOptions::plain(3)
+        };
+        let l = layout::build(&grid, &opts);
+        let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
+        let m = Model::new(&l, &[mat], Params::default()).unwrap();
+        let mut s = State::new(&m);
+        for i in 0..m.nv {
+            let x = m.rest_position(i);
+            s.u[0][i] = 3e-4 * (x[1] * 900.0).sin();
+            s.u[1][i] = 2e-4 * (x[2] * 700.0).cos() - 1e-4;
+            s.u[2][i] = 4e-4 * (x[0] * 500.0).sin();
+            s.v[0][i] = 0.02 * (x[2] * 300.0).cos();
+            s.v[1][i] = -0.01 * (x[0] * 800.0).sin();
+            s.v[2][i] = 0.03 * (x[1] * 600.0).cos();
+        }
+        (m, s)
+    }
+
+    /// Phase (a) over a run of batches gives every batch the bits it gets
+    /// alone: the kernel turns several batches' rotations side by side
+    /// (`GROUP`), and a lone batch at the end of a run must not differ.
+    #[test]
+    fn elastic_batches_together_give_the_bits_of_each_alone() {
+        let (m, s) = displaced_block();
+        assert!(m.batches.len() > 9, "{} batches", m.batches.len());
+        let (mut a, mut b) = (s.clone(), s);
+        let (mut wa, mut wb) = (Workspace::new(&m), Workspace::new(&m));
+        for _ in 0..3 {
+            elastic_batches(&m, &mut a, &mut wa, 0..m.batches.len());
+            for k in 0..m.batches.len() {
+                elastic_batches(&m, &mut b, &mut wb, k..k + 1);
+            }
+        }
+        assert!(wa.out.iter().any(|&f| f != 0.0));
+        let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&wa.out), bits(&wb.out));
+        assert_eq!(bits(&a.q), bits(&b.q));
+    }
+
+    /// Phase (d) with each tile's ranges taken in its pass gives the bits
+    /// of the update and then the ranges in a pass of their own.
+    #[test]
+    fn update_with_tile_ranges_gives_the_bits_of_two_passes() {
+        let (m, s) = displaced_block();
+        assert!(m.tiles.len() > 1);
+        let odd = m
+            .tiles
+            .iter()
+            .any(|t| (t.vertices.1 - t.vertices.0) % L as u32 != 0);
+        assert!(odd, "a tile whose vertex count is not a multiple of 8");
+        let mut ws = Workspace::new(&m);
+        let (mut a, mut b) = (s.clone(), s);
+        elastic(&m, &mut a, &mut ws);
+        summation(&m, &mut ws);
+        let tiles = m.tiles.len();
+        {
+            let (mut span, tile_u) = Span::all(&mut a);
+            update_tiles(&m, &mut span, &ws.force, 0..m.nv, tile_u, 0..tiles);
+        }
+        {
+            let (mut span, tile_u) = Span::all(&mut b);
+            if kernel() == Kernel::Portable {
+                update_body::<false>(&m, &mut span, &ws.force, 0..m.nv);
+            } else {
+                update_body::<true>(&m, &mut span, &ws.force, 0..m.nv);
+            }
+            tile_ranges_into(&m, &span, tile_u, 0..tiles);
+        }
+        let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        for c in 0..3 {
+            assert_eq!(bits(&a.u[c]), bits(&b.u[c]));
+            assert_eq!(bits(&a.v[c]), bits(&b.v[c]));
+        }
+        let flat = |t: &[[[f32; 3]; 2]]| {
+            t.iter()
+                .flatten()
+                .flatten()
+                .map(|f| f.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(flat(&a.tile_u), flat(&b.tile_u));
+        assert!(a.tile_u.iter().all(|r| (0..3).all(|c| r[0][c] <= r[1][c])));
+    }
 
     /// The portable kernel and the one this processor runs agree: tests
     /// elsewhere only exercise the latter here.

@@ -1,0 +1,78 @@
+//! Steps a scene's GRM on one thread as `grm bench` does (gravity off,
+//! the scene's tool pressed half its radius into the top face) and prints
+//! the end state's hash: a fixed workload for counting the step's
+//! instructions, which repeat from run to run where wall time does not.
+//!
+//! ```text
+//! cargo build --release --example step_count
+//! valgrind --tool=callgrind --toggle-collect='*step_tools*' \
+//!     target/release/examples/step_count configs/scenes/cube-32.ron 100
+//! ```
+//!
+//! Arguments: the scene file and the number of steps (default 100).
+//! It also prints the least wall time of a block of 50 steps, per
+//! element-step (none under 50 steps).
+
+use grm::config;
+use grm::layout;
+use grm::model::{self, Model, Tool, ToolShape, WallClock, Workspace};
+use grm::tissue::Tissue;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let path = args.next().expect("usage: step_count SCENE [STEPS]");
+    let steps: u32 = args
+        .next()
+        .map_or(100, |s| s.parse().expect("STEPS: a count"));
+    let scene = config::load(std::path::Path::new(&path)).expect("the scene");
+    let params = model::Params {
+        gravity: [0.0; 3],
+        ..scene.params
+    };
+    let l = layout::build(&scene.grid, &scene.build_options());
+    let m = Model::new(&l, &scene.materials, params).expect("the model");
+    let mut t = Tissue::new(l, m, &scene.materials, &scene.anchors);
+    let mut ws = Workspace::new(&t.model);
+    // As `grm bench`'s pressing tool: over the grid's centre, its lowest
+    // point half its radius below the highest tissue there.
+    let [nx, ny, nz] = scene.grid.dims();
+    let (cx, cy) = (nx / 2, ny / 2);
+    let top = (0..nz as i64)
+        .rev()
+        .find(|&z| scene.grid.occupied([cx as i64, cy as i64, z]))
+        .map_or(nz as f64, |z| z as f64 + 1.0);
+    let h = scene.grid.voxel_size();
+    let r = scene.tool.radius() as f64;
+    let half = match scene.tool {
+        ToolShape::Sphere { .. } => 0.0,
+        ToolShape::Capsule { half_length, .. } => half_length as f64,
+    };
+    let tool = Tool::at(
+        scene.tool,
+        [cx as f64 * h, cy as f64 * h, top * h + half + r * 0.5].map(|x| x as f32),
+    );
+    let mut clock = WallClock::default();
+    // The least wall time of a block of 50 steps: a busy machine only
+    // ever adds time, so the least is the figure closest to a quiet one.
+    let mut best = f64::INFINITY;
+    let mut done = 0;
+    while done < steps {
+        let block = (steps - done).min(50);
+        let t0 = std::time::Instant::now();
+        for _ in 0..block {
+            model::step(&t.model, &mut t.state, &mut ws, Some(&tool), &mut clock);
+        }
+        let ns = t0.elapsed().as_nanos() as f64 / block as f64;
+        if block == 50 {
+            best = best.min(ns);
+        }
+        done += block;
+    }
+    let per = best / t.model.element_count() as f64;
+    println!(
+        "{} elements, {steps} steps, kernel {}, state hash {:016x}, least block {per:.1} ns per element-step",
+        t.model.element_count(),
+        model::kernel().name(),
+        t.state_hash()
+    );
+}
