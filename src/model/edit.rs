@@ -495,7 +495,6 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::layout::{self, BuildOptions, Capacity};
     use crate::volume::VoxelGrid;
 
     /// A vacated lane of any made batch takes the next element of its
@@ -505,16 +504,8 @@ mod tests {
     #[test]
     fn every_vacated_lane_of_a_made_batch_is_used_again() {
         let grid = VoxelGrid::full([6, 6, 6], 1e-3);
-        let opts = BuildOptions {
-            capacity: Capacity {
-                elements: 1.0,
-                vertices: 1.0,
-            },
-            ..BuildOptions::plain(2)
-        };
-        let l = layout::build(&grid, &opts);
         let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
-        let mut m = Model::new(&l, &[mat], Params::default()).unwrap();
+        let mut m = super::super::test_model(&grid, 2, Params::default());
         let mut s = State::new(&m);
         // A four-vertex element on the first voxel's corners.
         let vertices = [0u32, 1, 2, 3];

@@ -1366,9 +1366,6 @@ pub fn elastic_energy(model: &Model, ws: &Workspace) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::layout::Capacity;
-    use crate::layout::{self, BuildOptions};
-    use crate::model::Material;
     use crate::model::Params;
     use crate::volume::VoxelGrid;
 
@@ -1377,16 +1374,7 @@ mod tests {
     fn displaced_block() -> (Model, State) {
         let mut grid = VoxelGrid::full([21, 19, 17], 1e-3);
         grid.set([6, 5, 4], crate::volume::EMPTY);
-        let opts = BuildOptions {
-            capacity: Capacity {
-                elements: 1.0,
-                vertices: 1.0,
-            },
-            ..BuildOptions::plain(3)
-        };
-        let l = layout::build(&grid, &opts);
-        let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
-        let m = Model::new(&l, &[mat], Params::default()).unwrap();
+        let m = crate::model::test_model(&grid, 3, Params::default());
         let mut s = State::new(&m);
         for i in 0..m.nv {
             let x = m.rest_position(i);
@@ -1472,16 +1460,7 @@ mod tests {
     fn portable_and_simd_elastic_kernels_agree() {
         let mut grid = VoxelGrid::full([13, 11, 9], 1e-3);
         grid.set([6, 5, 4], crate::volume::EMPTY);
-        let opts = BuildOptions {
-            capacity: Capacity {
-                elements: 1.0,
-                vertices: 1.0,
-            },
-            ..BuildOptions::plain(3)
-        };
-        let l = layout::build(&grid, &opts);
-        let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
-        let m = Model::new(&l, &[mat], Params::default()).unwrap();
+        let m = crate::model::test_model(&grid, 3, Params::default());
         let mut a = State::new(&m);
         for i in 0..m.nv {
             let x = m.rest_position(i);

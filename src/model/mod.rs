@@ -527,3 +527,22 @@ impl Workspace {
         &self.pool
     }
 }
+
+/// For unit tests: `grid`'s GRM built plain up to `max_level`, with room
+/// for as many elements and vertices again, of one material (per element
+/// 3 N/m, no damping, 1000 kg/m³, 1 N faces, at 1 mm voxels), stepped
+/// with `params`.
+#[cfg(test)]
+pub(crate) fn test_model(grid: &crate::volume::VoxelGrid, max_level: u8, params: Params) -> Model {
+    use crate::layout::{self, BuildOptions, Capacity};
+    let opts = BuildOptions {
+        capacity: Capacity {
+            elements: 1.0,
+            vertices: 1.0,
+        },
+        ..BuildOptions::plain(max_level)
+    };
+    let l = layout::build(grid, &opts);
+    let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
+    Model::new(&l, &[mat], params).unwrap()
+}

@@ -364,7 +364,7 @@ impl<'a> Pieces<'a> {
 mod tests {
     use std::sync::Arc;
 
-    use crate::layout::{self, BuildOptions, Capacity};
+    use crate::layout::{self, BuildOptions};
     use crate::model::{
         Feedback, Material, Model, Params, Phases, Pool, State, Tool, ToolShape, WallClock,
         Workspace,
@@ -375,20 +375,11 @@ mod tests {
     /// hash, the work of all steps and each step's feedback.
     fn pressed(threads: usize, steps: usize) -> (u64, Phases, Vec<Feedback>) {
         let grid = VoxelGrid::full([20, 14, 9], 1e-3);
-        let opts = BuildOptions {
-            capacity: Capacity {
-                elements: 1.0,
-                vertices: 1.0,
-            },
-            ..BuildOptions::plain(2)
-        };
-        let l = layout::build(&grid, &opts);
-        let mat = Material::from_voxel_units(3.0, 0.0, 1000.0, 1.0, 1e-3);
         let params = Params {
             gravity: [0.0; 3],
             ..Params::default()
         };
-        let m = Model::new(&l, &[mat], params).unwrap();
+        let m = crate::model::test_model(&grid, 2, params);
         let mut s = State::new(&m);
         let mut ws = Workspace::new(&m);
         ws.set_pool(Arc::new(Pool::new(threads)));
