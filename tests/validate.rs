@@ -34,6 +34,27 @@ fn num(c: &Value, key: &str) -> f64 {
     c[key].as_f64().unwrap_or_else(|| panic!("{key} in {c:#}"))
 }
 
+/// The step-cost keys of a case: wall times per element-step of its own
+/// step and of the default bounded step, both positive and finite, their
+/// ratio the one written, and each from at least the bursts' minimum of
+/// steps (3 rounds of 2). Returns `cost_over_bounded`. No bound on the
+/// times themselves: they are the machine's.
+fn cost(c: &Value) -> f64 {
+    let own = num(c, "ns_per_element_step");
+    let bounded = num(c, "bounded_ns_per_element_step");
+    let over = num(c, "cost_over_bounded");
+    for x in [own, bounded, over] {
+        assert!(x.is_finite() && x > 0.0, "cost figures in {c:#}");
+    }
+    assert!(close(over, own / bounded, 1e-9), "{c:#}");
+    let steps = c["cost_steps"].as_array().expect("cost_steps");
+    assert_eq!(steps.len(), 2);
+    for s in steps {
+        assert!(s.as_u64().unwrap() >= 6, "{c:#}");
+    }
+    over
+}
+
 #[test]
 fn the_formulas_give_the_hand_values() {
     // 1 mm voxels: k = E h / 6.
@@ -162,6 +183,7 @@ fn every_case_reports_both_models_at_both_moduli_with_its_chart() {
         ));
         let measured = num(x, "measured");
         assert!(measured.is_finite());
+        cost(x);
         match x["test"].as_str().unwrap() {
             "poisson" => {
                 assert!(x["ratio"].is_null(), "no ν is configured today");
@@ -231,4 +253,11 @@ fn the_implicit_mode_holds_e_and_nu_at_1_khz() {
     }
     let (a, b) = (num(&soft, "ratio"), num(&stiff, "ratio"));
     assert!(close(b, a, 0.02) && a > 0.5, "Hertz ratios {a} and {b}");
+    // Ten Jacobi sweeps each run the elastic kernel a bounded step runs
+    // once (plus the volume term's scalar work with ν): the case's step
+    // costs more than the bounded one on the same model, in the same run.
+    for c in [&column, &poisson, &soft, &stiff] {
+        let over = cost(c);
+        assert!(over > 1.0, "implicit over bounded {over}: {c:#}");
+    }
 }

@@ -22,12 +22,14 @@ const VOXEL: RGBColor = RGBColor(214, 39, 40);
 
 /// Writes the chart of `out` to `path`.
 pub fn write(path: &Path, setup: &Setup, out: &[Outcome]) -> anyhow::Result<()> {
-    // Groups: (test, E) in first-seen order, each with its models' ratios.
-    let mut groups: Vec<(String, [Option<f64>; 2])> = Vec::new();
+    // Groups: (test, E) in first-seen order, each with its models'
+    // ratios and their steps' cost over the bounded step's.
+    let mut groups: Vec<(String, [Option<(f64, f64)>; 2])> = Vec::new();
     for o in out {
         let Some(r) = o.ratio.filter(|r| r.is_finite() && *r > 0.0) else {
             continue;
         };
+        let r = (r, o.cost_over_bounded);
         let label = format!("{} {} kPa", o.test, o.e_pa / 1000.0);
         let k = usize::from(o.model == "voxel");
         match groups.iter_mut().find(|(l, _)| *l == label) {
@@ -51,7 +53,9 @@ pub fn write(path: &Path, setup: &Setup, out: &[Outcome]) -> anyhow::Result<()> 
             )
         })
         .collect();
-    let ratios = groups.iter().flat_map(|(_, v)| v.iter().flatten().copied());
+    let ratios = groups
+        .iter()
+        .flat_map(|(_, v)| v.iter().flatten().map(|&(r, _)| r));
     let (lo, hi) = ratios.fold((1.0f64, 1.0f64), |(l, h), r| (l.min(r), h.max(r)));
     // From the decade below the smallest, so the log axis has its labels.
     let (lo, hi) = (10f64.powf((lo / 1.5).log10().floor()), hi * 2.0);
@@ -68,7 +72,7 @@ pub fn write(path: &Path, setup: &Setup, out: &[Outcome]) -> anyhow::Result<()> 
         let mut ch = ChartBuilder::on(&root)
             .caption(caption, ("sans-serif", 22))
             .margin(16)
-            .x_label_area_size(40)
+            .x_label_area_size(56)
             .y_label_area_size(70)
             .build_cartesian_2d(-0.5f64..n - 0.5, (lo..hi).log_scale())
             .map_err(err)?;
@@ -95,7 +99,7 @@ pub fn write(path: &Path, setup: &Setup, out: &[Outcome]) -> anyhow::Result<()> 
             .map_err(err)?;
         for (k, (name, colour)) in [("grm", GRM), ("voxel", VOXEL)].into_iter().enumerate() {
             let bars = groups.iter().enumerate().filter_map(|(i, (_, v))| {
-                let r = v[k]?;
+                let (r, _) = v[k]?;
                 let x0 = i as f64 - 0.38 + 0.38 * k as f64;
                 Some(Rectangle::new(
                     [(x0 + 0.02, lo), (x0 + 0.36, r)],
@@ -103,7 +107,7 @@ pub fn write(path: &Path, setup: &Setup, out: &[Outcome]) -> anyhow::Result<()> 
                 ))
             });
             let values = groups.iter().enumerate().filter_map(|(i, (_, v))| {
-                let r = v[k]?;
+                let (r, _) = v[k]?;
                 let x = i as f64 - 0.36 + 0.38 * k as f64;
                 Some(Text::new(
                     format!("{r:.3}"),
@@ -112,6 +116,16 @@ pub fn write(path: &Path, setup: &Setup, out: &[Outcome]) -> anyhow::Result<()> 
                 ))
             });
             ch.draw_series(values).map_err(err)?;
+            let costs = groups.iter().enumerate().filter_map(|(i, (_, v))| {
+                let (r, c) = v[k]?;
+                let x = i as f64 - 0.36 + 0.38 * k as f64;
+                Some(Text::new(
+                    format!("{c:.1}×"),
+                    (x, r * 1.4),
+                    ("sans-serif", 11),
+                ))
+            });
+            ch.draw_series(costs).map_err(err)?;
             ch.draw_series(bars)
                 .map_err(err)?
                 .label(name)
@@ -135,6 +149,13 @@ pub fn write(path: &Path, setup: &Setup, out: &[Outcome]) -> anyhow::Result<()> 
             .label_font(("sans-serif", 14))
             .draw()
             .map_err(err)?;
+        root.draw(&Text::new(
+            "n×: the step's wall time per element over the default bounded step's, \
+             the same model and state, in this run (one thread)",
+            (90, H as i32 - 30),
+            ("sans-serif", 14),
+        ))
+        .map_err(err)?;
         if !nus.is_empty() {
             root.draw(&Text::new(
                 format!("measured ν: {}", nus.join(", ")),

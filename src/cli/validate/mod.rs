@@ -10,6 +10,7 @@
 mod analytic;
 mod cases;
 mod chart;
+mod cost;
 mod settle;
 
 use std::path::PathBuf;
@@ -206,7 +207,11 @@ fn text(setup: &Setup, out: &[Outcome]) {
     );
     say!("stiffness by the energy rule k = E h / 6; ratio = effective / configured E");
     say!(
-        "{:<10} {:<5} {:>8} {:>8} {:>6} {:>8} {:>12} {:>12} {:<2} {:>6} {}",
+        "ns/el: wall time of the case's step per element-step (one thread, at the end of the case); \
+         bnd: the default bounded step's on the same model and state; ×bnd: their ratio"
+    );
+    say!(
+        "{:<10} {:<5} {:>8} {:>8} {:>6} {:>8} {:>12} {:>12} {:<2} {:>6} {:>9} {:>9} {:>7} {}",
         "test",
         "model",
         "E_Pa",
@@ -217,6 +222,9 @@ fn text(setup: &Setup, out: &[Outcome]) {
         "analytic",
         "",
         "ticks",
+        "ns/el",
+        "bnd ns/el",
+        "×bnd",
         "at rest"
     );
     for o in out {
@@ -229,7 +237,7 @@ fn text(setup: &Setup, out: &[Outcome]) {
             "no (cap)".to_string()
         };
         say!(
-            "{:<10} {:<5} {:>8} {:>8.4} {:>6} {:>8} {:>12.4e} {:>12} {:<2} {:>6} {}",
+            "{:<10} {:<5} {:>8} {:>8.4} {:>6} {:>8} {:>12.4e} {:>12} {:<2} {:>6} {:>9.1} {:>9.1} {:>7.2} {}",
             o.test,
             o.model,
             o.e_pa,
@@ -240,6 +248,9 @@ fn text(setup: &Setup, out: &[Outcome]) {
             o.analytic.map_or("-".to_string(), |x| format!("{x:.4e}")),
             o.unit,
             o.ticks,
+            o.ns_per_element_step,
+            o.bounded_ns_per_element_step,
+            o.cost_over_bounded,
             rest
         );
     }

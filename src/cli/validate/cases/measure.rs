@@ -34,6 +34,7 @@ pub(super) fn sag(
         rest,
         sim,
         geometry: serde_json::Value::Null,
+        tool: None,
     })
 }
 
@@ -107,10 +108,12 @@ pub(super) fn poisson(
         "width_m": wm, "height_m": hm, "strain": POISSON_STRAIN,
         "plate_radius_m": PLATE_RADIUS_M,
     });
+    let tool = pose(rest.ticks).map(|p| grm::model::Tool::posed(sc.tool, &p));
     Ok(Measured {
         rest,
         sim,
         geometry,
+        tool,
     })
 }
 
@@ -173,6 +176,7 @@ pub(super) fn hertz(
             rest,
             sim,
             geometry,
+            tool: pose(rest.ticks).map(|p| grm::model::Tool::posed(sc.tool, &p)),
         },
         r,
         d,

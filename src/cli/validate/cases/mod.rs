@@ -135,6 +135,17 @@ pub struct Outcome {
     /// (`Model::anisotropic_elements`; 0 in the voxel model).
     pub anisotropic_elements: usize,
     pub vertices: usize,
+    /// Wall time of the case's step (its mode, iterations and ρ), ns per
+    /// element-step, one thread, measured at the end of the case from its
+    /// state at rest ([`super::cost`]).
+    pub ns_per_element_step: f64,
+    /// The same for the default `Bounded` step on the same model and
+    /// state, in the same run.
+    pub bounded_ns_per_element_step: f64,
+    /// `ns_per_element_step / bounded_ns_per_element_step`.
+    pub cost_over_bounded: f64,
+    /// Steps timed of each (`[case's, bounded]`).
+    pub cost_steps: [u32; 2],
     pub geometry: serde_json::Value,
 }
 
@@ -244,6 +255,9 @@ struct Measured {
     rest: Rest,
     sim: Sim,
     geometry: serde_json::Value,
+    /// The tool where the case left it (none for a body under gravity
+    /// alone): what the cost of its step is measured with.
+    tool: Option<grm::model::Tool>,
 }
 
 /// Runs `test` for `e` Pa on the GRM or the voxel model. `hertz_nu` is
@@ -329,6 +343,7 @@ pub fn run(
         }
     };
     let measured = m.rest.value;
+    let cost = super::cost::measure(model(&m.sim), state(&m.sim), m.tool.as_ref());
     let ratio = match (test, analytic) {
         (Test::Hertz | Test::Poisson, Some(f)) => Some(measured / f),
         (_, Some(x)) => Some(x / measured),
@@ -358,6 +373,10 @@ pub fn run(
         elements: model(&m.sim).element_count(),
         anisotropic_elements: model(&m.sim).anisotropic_elements(),
         vertices: model(&m.sim).vertex_count(),
+        ns_per_element_step: cost.ns_per_element_step,
+        bounded_ns_per_element_step: cost.bounded_ns_per_element_step,
+        cost_over_bounded: cost.over_bounded(),
+        cost_steps: [cost.steps, cost.bounded_steps],
         geometry: m.geometry,
     })
 }
