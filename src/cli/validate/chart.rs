@@ -20,11 +20,14 @@ fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
 const GRM: RGBColor = RGBColor(31, 119, 180);
 const VOXEL: RGBColor = RGBColor(214, 39, 40);
 
+/// A bar: the ratio and the step's cost over the bounded step's.
+type Bar = (f64, f64);
+
 /// Writes the chart of `out` to `path`.
 pub fn write(path: &Path, setup: &Setup, out: &[Outcome]) -> anyhow::Result<()> {
     // Groups: (test, E) in first-seen order, each with its models'
     // ratios and their steps' cost over the bounded step's.
-    let mut groups: Vec<(String, [Option<(f64, f64)>; 2])> = Vec::new();
+    let mut groups: Vec<(String, [Option<Bar>; 2])> = Vec::new();
     for o in out {
         let Some(r) = o.ratio.filter(|r| r.is_finite() && *r > 0.0) else {
             continue;

@@ -331,12 +331,18 @@ pub fn run(
             )
         }
         Test::Hertz => {
-            let nu = hertz_nu.unwrap_or(0.0).clamp(0.0, 0.49);
-            let source = if hertz_nu.is_some() {
-                "measured (poisson, same model and E), clamped to [0, 0.49]"
-            } else {
-                "assumed 0"
+            let (nu, source) = match hertz_nu {
+                Some(nu) => (
+                    nu,
+                    "measured (poisson, same model and E), clamped to [0, 0.49]",
+                ),
+                None if setup.poisson > 0.0 => (
+                    setup.poisson,
+                    "configured (--nu; the poisson case not run), clamped to [0, 0.49]",
+                ),
+                None => (0.0, "assumed 0"),
             };
+            let nu = nu.clamp(0.0, 0.49);
             let (m, r, d) = hertz(setup, e, voxel, progress)?;
             let analytic = a::hertz_force(e, nu, r, d);
             (m, "tool force", "N", Some(analytic), Some(nu), source)
