@@ -7,8 +7,10 @@
 //! see: non-affine, within-element volume change). Prints the sums
 //! `Σ ½ λ h³ mean²` and `Σ ½ λ h³ spread²` near the contact and in all.
 //!
-//! `cargo run --release --example hertz_volume -- R NU TICKS` (defaults
-//! 6 0.45 1500).
+//! `cargo run --release --example hertz_volume -- R NU TICKS [grm]`
+//! (defaults 6 0.45 1500, the voxel model; `grm`: the GRM, whose voxels
+//! of the lattice — every corner a vertex — are the ones summed).
+//! `docs/model.md`, "Why Hertz does not feel ν", has its figures.
 
 use std::collections::HashMap;
 
