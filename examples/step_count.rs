@@ -15,7 +15,7 @@
 
 use grm::config;
 use grm::layout;
-use grm::model::{self, Model, Tool, ToolShape, WallClock, Workspace};
+use grm::model::{self, Model, WallClock, Workspace};
 use grm::tissue::Tissue;
 
 fn main() {
@@ -33,24 +33,7 @@ fn main() {
     let m = Model::new(&l, &scene.materials, params).expect("the model");
     let mut t = Tissue::new(l, m, &scene.materials, &scene.anchors);
     let mut ws = Workspace::new(&t.model);
-    // As `grm bench`'s pressing tool: over the grid's centre, its lowest
-    // point half its radius below the highest tissue there.
-    let [nx, ny, nz] = scene.grid.dims();
-    let (cx, cy) = (nx / 2, ny / 2);
-    let top = (0..nz as i64)
-        .rev()
-        .find(|&z| scene.grid.occupied([cx as i64, cy as i64, z]))
-        .map_or(nz as f64, |z| z as f64 + 1.0);
-    let h = scene.grid.voxel_size();
-    let r = scene.tool.radius() as f64;
-    let half = match scene.tool {
-        ToolShape::Sphere { .. } => 0.0,
-        ToolShape::Capsule { half_length, .. } => half_length as f64,
-    };
-    let tool = Tool::at(
-        scene.tool,
-        [cx as f64 * h, cy as f64 * h, top * h + half + r * 0.5].map(|x| x as f32),
-    );
+    let tool = scene.pressing_tool();
     let mut clock = WallClock::default();
     // The least wall time of a block of 50 steps: a busy machine only
     // ever adds time, so the least is the figure closest to a quiet one.

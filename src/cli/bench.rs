@@ -5,10 +5,9 @@
 
 use std::process::ExitCode;
 
-use grm::config::Scene;
 use grm::cut::{Pipeline, ToolMode};
 use grm::layout;
-use grm::model::{self, Model, Phases, Pool, Tool, ToolShape, WallClock};
+use grm::model::{self, Model, Phases, Pool, Tool, WallClock};
 use grm::tissue::Tissue;
 use serde::Serialize;
 
@@ -192,7 +191,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for &n in &threads[1..] {
         runs.push(make(layout::build(&scene.grid, &opts), n)?);
     }
-    let tool = pressing_tool(&scene);
+    let tool = scene.pressing_tool();
     let scripted = match &traj {
         Some(t) => Some((t, t.tool_shape(scene.tool)?)),
         None => None,
@@ -309,27 +308,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 fn pin_to_last_cpu() -> Option<usize> {
     let cpu = grm::rt::cpu_count() - 1;
     grm::rt::pin_to_cpus(cpu..cpu + 1).ok().map(|_| cpu)
-}
-
-/// The scene's tool, upright, centred over the grid, its lowest point
-/// half its radius below the highest tissue under its centre.
-pub fn pressing_tool(scene: &Scene) -> Tool {
-    let [nx, ny, nz] = scene.grid.dims();
-    let (cx, cy) = (nx / 2, ny / 2);
-    let top = (0..nz as i64)
-        .rev()
-        .find(|&z| scene.grid.occupied([cx as i64, cy as i64, z]))
-        .map_or(nz as f64, |z| z as f64 + 1.0);
-    let h = scene.grid.voxel_size();
-    let r = scene.tool.radius() as f64;
-    let half = match scene.tool {
-        ToolShape::Sphere { .. } => 0.0,
-        ToolShape::Capsule { half_length, .. } => half_length as f64,
-    };
-    Tool::at(
-        scene.tool,
-        [cx as f64 * h, cy as f64 * h, top * h + half + r * 0.5].map(|x| x as f32),
-    )
 }
 
 struct Run {

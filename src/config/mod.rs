@@ -94,6 +94,29 @@ pub struct SceneTool {
 }
 
 impl Scene {
+    /// The scene's tool upright over the grid's centre, its lowest point
+    /// half its radius below the highest tissue there: the press
+    /// `grm bench` and the instruction-count example step under.
+    pub fn pressing_tool(&self) -> crate::model::Tool {
+        use crate::model::{Tool, ToolShape};
+        let [nx, ny, nz] = self.grid.dims();
+        let (cx, cy) = (nx / 2, ny / 2);
+        let top = (0..nz as i64)
+            .rev()
+            .find(|&z| self.grid.occupied([cx as i64, cy as i64, z]))
+            .map_or(nz as f64, |z| z as f64 + 1.0);
+        let h = self.grid.voxel_size();
+        let r = self.tool.radius() as f64;
+        let half = match self.tool {
+            ToolShape::Sphere { .. } => 0.0,
+            ToolShape::Capsule { half_length, .. } => half_length as f64,
+        };
+        Tool::at(
+            self.tool,
+            [cx as f64 * h, cy as f64 * h, top * h + half + r * 0.5].map(|x| x as f32),
+        )
+    }
+
     /// How many tools the scene has (ids `0..tool_count()`).
     pub fn tool_count(&self) -> usize {
         1 + self.more_tools.len()
