@@ -67,8 +67,9 @@ struct Shared {
     stop: AtomicBool,
     /// A helper's share of a phase panicked.
     panicked: AtomicBool,
-    /// Workers of a phase: the helpers started, and the caller.
-    workers: AtomicUsize,
+    /// Shares of a phase: [`SHARES_PER_THREAD`] for each thread (the
+    /// helpers started, and the caller).
+    shares: AtomicUsize,
     /// Per helper: it is parked, or about to (then the caller unparks it).
     parked: Vec<AtomicBool>,
     job: UnsafeCell<Option<Job>>,
@@ -118,7 +119,7 @@ impl Pool {
             done: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
-            workers: AtomicUsize::new(1),
+            shares: AtomicUsize::new(1),
             parked: (1..want).map(|_| AtomicBool::new(false)).collect(),
             job: UnsafeCell::new(None),
         });
@@ -135,7 +136,7 @@ impl Pool {
         // Published to the helpers by the first phase's word.
         pool.threads = pool.helpers.len() + 1;
         pool.shares = pool.threads * SHARES_PER_THREAD;
-        shared.workers.store(pool.shares, Ordering::Relaxed);
+        shared.shares.store(pool.shares, Ordering::Relaxed);
         pool.shared = Some(shared);
         pool
     }
@@ -301,7 +302,7 @@ fn close(shared: &Shared, n: usize) -> usize {
 /// count each done.
 fn helper(shared: &Shared, worker: usize) {
     let parked = &shared.parked[worker - 1];
-    let n = || shared.workers.load(Ordering::Relaxed);
+    let n = || shared.shares.load(Ordering::Relaxed);
     let left = || ((shared.word.load(Ordering::SeqCst) & SHARE_MASK) as usize) < n();
     loop {
         let t0 = Instant::now();
