@@ -301,3 +301,85 @@ fn a_version_1_recording_replays_unchecked_and_says_so() {
         "{s}"
     );
 }
+
+const IMPLICIT_SCENE: &str = "Scene(
+    volume: (voxel_size: 0.001, dims: (8, 8, 8), shapes: [Add(Box(min: (0, 0, 0), max: (8, 8, 8)))]),
+    material: (material: \"liver\"),
+    anchors: [HalfSpace(point: (0, 0, 0), normal: (0, 0, 1))],
+    model: (mode: Implicit(iterations: 12, rho: 0.0)),
+)
+";
+
+/// Issue 15: the implicit mode's planner trades iterations for time, so
+/// on the real clock the counts follow the machine. A recording did not
+/// carry them: replay (on the virtual clock) planned its own and a
+/// real-clock run replayed to another state. With a 20 µs budget the
+/// planner cuts every tick after the first to its floor; the recording
+/// now says so in `i` lines, and replay runs them.
+#[test]
+fn issue_15_a_real_clock_implicit_run_replays_its_iterations() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("implicit.ron");
+    let traj = dir.path().join("press.ron");
+    let rec = dir.path().join("run.rec");
+    std::fs::write(&scene, IMPLICIT_SCENE).unwrap();
+    std::fs::write(&traj, PRESS).unwrap();
+    let out = grm(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--trajectory",
+        traj.to_str().unwrap(),
+        "--clock",
+        "real",
+        "--ticks",
+        "60",
+        "--budget-us",
+        "20",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", said(&out));
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let counts: Vec<&str> = text.lines().filter_map(|l| l.strip_prefix("i ")).collect();
+    // The first tick runs the configured 12 (no iteration timed yet),
+    // then the floor, a quarter of them.
+    assert_eq!(counts.first(), Some(&"0 12"), "{text}");
+    assert!(counts.iter().any(|c| c.ends_with(" 3")), "{text}");
+    let out = replay(&rec, &[]);
+    assert!(out.status.success(), "{}", said(&out));
+    assert!(
+        said(&out).contains("the same as recorded"),
+        "{}",
+        said(&out)
+    );
+    // Without its `i` lines replay plans its own (12 a step within the
+    // scene's budget on the virtual clock) and ends elsewhere.
+    let stripped = edited(&rec, "no-iterations.rec", |l| {
+        l.into_iter().filter(|l| !l.starts_with("i ")).collect()
+    });
+    let out = replay(&stripped, &[]);
+    assert!(said(&out).contains("DIFFERS"), "{}", said(&out));
+    // An `i` line is checked as the loop's own count is.
+    let first = line_of(&rec, "i 0 ");
+    for (name, line, says) in [
+        ("zero", "i 0 0", "iterations must be in 1..=1000, got 0"),
+        (
+            "tick",
+            "i 4 3",
+            "an `i` line names the tick it comes before (0), got 4",
+        ),
+    ] {
+        let bad = edited(&rec, &format!("{name}.rec"), |mut l| {
+            l[first - 1] = line.into();
+            l
+        });
+        let out = replay(&bad, &[]);
+        let s = said(&out);
+        assert_eq!(out.status.code(), Some(2), "{name}: {s}");
+        let at = format!("{}:{first}: ", bad.display());
+        assert!(
+            s.contains(&at) && s.contains(says),
+            "{name}: wanted `{at}…{says}`: {s}"
+        );
+    }
+}

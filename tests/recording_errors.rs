@@ -41,6 +41,7 @@ fn recorded(dir: &Path) -> PathBuf {
             paused: false,
             tool: Some((ToolMode::Push, [0.0, 0.0, 0.01], [1.0, 0.0, 0.0, 0.0])),
             more_tools: [None; grm::rt::TOOL_CAPACITY - 1],
+            iterations: None,
         })
     };
     for e in [

@@ -44,6 +44,16 @@ pub struct SimOptions {
     pub fixed_iterations: bool,
 }
 
+/// What a replayed tick does exactly as recorded: the faces released
+/// and reconstruction operations done, and the implicit mode's
+/// iterations a step (`None`: plan them, as the virtual clock did).
+#[derive(Debug, Clone, Copy)]
+struct Exact {
+    faces: u32,
+    ops: u32,
+    iterations: Option<u32>,
+}
+
 /// The real-time loop's whole state: the tissue, the tick's workspaces,
 /// the inputs, the planner and the stats, all reserved when made.
 pub struct Sim {
@@ -403,18 +413,23 @@ impl Sim {
             }
         }
         self.clock.charge(self.params.costs.tick_ns as u64);
-        self.execute(start, woke, t.substeps, Some((t.faces, t.ops)), &mut ())
+        let exact = Exact {
+            faces: t.faces,
+            ops: t.ops,
+            iterations: t.iterations,
+        };
+        self.execute(start, woke, t.substeps, Some(exact), &mut ())
     }
 
     /// The tick after its inputs: `steps` model steps, then separation
     /// and reconstruction within what is left of the budget — or, when
-    /// replaying, exactly the `(faces, ops)` recorded.
+    /// replaying, exactly the faces, operations and iterations recorded.
     fn execute(
         &mut self,
         start: u64,
         woke: u64,
         steps: u32,
-        exact: Option<(u32, u32)>,
+        exact: Option<Exact>,
         outlet: &mut (impl super::Outlet + ?Sized),
     ) -> TickRecord {
         let n = self.tools.len();
@@ -423,7 +438,10 @@ impl Sim {
             *t = self.tool_of(i);
         }
         self.retime(steps);
-        self.plan_iterations(start, steps);
+        match exact.and_then(|e| e.iterations) {
+            Some(k) => self.set_iterations(k),
+            None => self.plan_iterations(start, steps),
+        }
         let t_in = self.clock.now_ns();
         let mut plan = TickPlan {
             params: &self.params,
@@ -431,7 +449,7 @@ impl Sim {
             totals: &mut self.totals,
             cap: self.cut_cap,
             start,
-            exact,
+            exact: exact.map(|e| (e.faces, e.ops)),
             tb: 0,
             planned: 0,
         };
@@ -463,6 +481,15 @@ impl Sim {
         let left = self.params.budget_ns() as f64 - (self.clock.now_ns() - start) as f64;
         let iterations = self.planner.iterations(left, steps, bounds);
         self.tissue.model.params.mode = crate::model::Mode::Implicit { iterations, rho };
+    }
+
+    /// In [`Mode::Implicit`](crate::model::Mode::Implicit), sets the
+    /// iterations of the tick's steps to `iterations` (replay: what the
+    /// recording says the tick ran).
+    fn set_iterations(&mut self, iterations: u32) {
+        if let crate::model::Mode::Implicit { rho, .. } = self.tissue.model.params.mode {
+            self.tissue.model.params.mode = crate::model::Mode::Implicit { iterations, rho };
+        }
     }
 
     /// Sets the model's time step for `steps` substeps a tick, when it
@@ -542,6 +569,12 @@ impl Sim {
             paused: self.paused,
             tool: recorded(&tool),
             more_tools,
+            iterations: (steps > 0
+                && matches!(
+                    self.tissue.model.params.mode,
+                    crate::model::Mode::Implicit { .. }
+                ))
+            .then_some(r.residual.iterations),
         }));
         outlet.publish(&super::TickOut {
             record: &rec,

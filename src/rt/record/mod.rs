@@ -17,6 +17,7 @@
 //! time_scale <x>
 //! voxel_scale <x>         # only when the start-up fit coarsened the voxels (1 < x <= 3)
 //! c <tick> <command>      # a command consumed at the start of the tick
+//! i <tick> <iterations>   # the implicit mode's iterations a step from this tick on
 //! t <tick> <substeps> <faces> <ops> <paused 0|1> <mode|-> <px> <py> <pz> <qw> <qx> <qy> <qz>
 //! end <ticks> <state_hash hex> <events dropped>
 //! ```
@@ -26,6 +27,15 @@
 //! others (ids 1 to n − 1), and every `t` line carries n tools, each
 //! `<mode|-> <px> … <qz>` (or `-`) in id order. A single-tool run writes
 //! version 2, as before.
+//!
+//! An `i` line (any version; written by runs in the implicit mode) comes
+//! before the `t` line of the tick it names, at the first tick that
+//! steps and wherever the count of iterations a step changes: the
+//! planner trades them for time ([`crate::rt::Planner::iterations`]), so
+//! on the real clock they follow the machine, and replay runs the
+//! recorded count instead of planning its own. A recording without `i`
+//! lines (explicit modes, or one written before them) replays with the
+//! planner, as the virtual clock ran it.
 //!
 //! `t` lines carry the tool's mode (`push`, `blade`, `grasp`, or `-` when
 //! there is no tool), the pose it used, how many model steps were taken,
@@ -75,6 +85,10 @@ pub struct TickInput {
     /// The same for the tools with ids 1, 2, … (`None` beyond the scene's
     /// tools).
     pub more_tools: [Option<ToolInput>; crate::model::TOOL_CAPACITY - 1],
+    /// The implicit mode's iterations a step, when the tick stepped in
+    /// it (`None`: paused, an explicit mode, or a recording without `i`
+    /// lines).
+    pub iterations: Option<u32>,
 }
 
 /// One line of a recording after its header.

@@ -108,6 +108,8 @@ pub fn read(path: &Path) -> Result<Recording, ReadError> {
     let mut events = Vec::new();
     let mut end = None;
     let mut ticks = 0u64;
+    // The implicit mode's iterations from the last `i` line.
+    let mut iterations = None;
     while let Some(l) = r.next_line()? {
         if end.is_some() {
             return Err(ReadError::AfterEnd {
@@ -140,13 +142,29 @@ pub fn read(path: &Path) -> Result<Recording, ReadError> {
                     Command::parse(c).ok_or_else(|| r.malformed(format!("no command `{c}`")))?;
                 events.push(Event::Command(t, c));
             }
+            ["i", t, k] => {
+                let t: u64 = t.parse().map_err(|_| bad())?;
+                if t != ticks {
+                    return Err(r.malformed(format!(
+                        "an `i` line names the tick it comes before ({ticks}), got {t}"
+                    )));
+                }
+                let k: u64 = k.parse().map_err(|_| bad())?;
+                bounds::ITERATIONS
+                    .flag("iterations", k)
+                    .map_err(|e| r.out_of_bounds(e))?;
+                iterations = Some(k as u32);
+            }
             ["t", rest @ ..] => {
-                let t = tick_line(rest, tools).map_err(|e| match e {
+                let mut t = tick_line(rest, tools).map_err(|e| match e {
                     Fault::Bounds(e) => r.out_of_bounds(e),
                     Fault::Bad(e) => r.malformed(format!("bad line `{l}`: {e}")),
                 })?;
                 if t.tick != ticks {
                     return Err(order(false, t.tick));
+                }
+                if !t.paused {
+                    t.iterations = iterations;
                 }
                 ticks += 1;
                 events.push(Event::Tick(t));
@@ -360,6 +378,7 @@ fn tick_line(w: &[&str], tools: usize) -> Result<TickInput, Fault> {
         paused,
         tool,
         more_tools,
+        iterations: None,
     })
 }
 

@@ -132,6 +132,8 @@ fn write_events(
     tools: usize,
 ) -> std::io::Result<u64> {
     let mut n = 0;
+    // The iterations the last `i` line gave.
+    let mut iterations = None;
     loop {
         let e = match rx.try_recv() {
             Ok(e) => e,
@@ -144,6 +146,12 @@ fn write_events(
         match e {
             Event::Command(t, c) => writeln!(w, "c {t} {}", c.name())?,
             Event::Tick(t) => {
+                if let Some(k) = t.iterations
+                    && iterations != Some(k)
+                {
+                    writeln!(w, "i {} {k}", t.tick)?;
+                    iterations = Some(k);
+                }
                 write!(
                     w,
                     "t {} {} {} {} {}",
