@@ -199,7 +199,10 @@ fn diagonal(model: &Model, ws: &mut Workspace) {
                 d += affine_diagonal(model, b, slot - model.batches[b].slot0 as usize, lane);
             }
         }
-        ws.diag[v] = d;
+        // A vertex that lost its every element to a cut has no mass and
+        // no element (it is not free, its force is 0): a positive
+        // diagonal keeps its sweep at 0 / D = 0, not 0 / 0.
+        ws.diag[v] = d.max(f32::MIN_POSITIVE);
     }
 }
 
