@@ -6,7 +6,8 @@
 //! it each half stands under its own weight and sags as the uncut block
 //! did and as `ρ g L² / (2E)` says (ν 0: the uniaxial sag does not depend
 //! on the width), the vertices beside the cut, which hang on made
-//! elements, included.
+//! elements, included; and the anchored base made by refinement stays
+//! at rest.
 
 use grm::cut::ToolMode;
 use grm::layout::{Anchor, BuildOptions, Capacity};
@@ -162,6 +163,28 @@ fn a_block_cut_in_the_implicit_mode_stands_in_two_halves_that_sag_as_e_says() {
             analytic_sag() / whole
         );
     }
+    // Caught: beside the cut, where reconstruction made the elements, the
+    // top sagged as 0.82 of E and the outer sides as 1.12 of it, each
+    // half leaning towards the cut (`Mode::Force` the same). A lattice
+    // point made by refining an element took the element's interpolated
+    // displacement even where an anchor holds it, and was held there: the
+    // anchored base sank under the cut by 0.7–1.7e-7 m, most of the sag.
+    let ratio = analytic_sag() / top_sag(m, s, CUT_X - 1.0..=CUT_X + 1.0);
+    assert!(
+        (0.85..=1.15).contains(&ratio),
+        "beside the cut: effective over configured E {ratio}"
+    );
+    // (A vertex the cut left without an element has no mass and is not
+    // free either; it keeps where it was.)
+    let sunk: Vec<[f32; 3]> = (0..m.vertex_count())
+        .filter(|&i| m.is_fixed(i) && m.vertex_mass(i) > 0.0)
+        .filter(|&i| (0..3).any(|k| s.u[k][i] != 0.0))
+        .map(|i| m.rest_position(i).map(|x| x / H as f32))
+        .collect();
+    assert!(
+        sunk.is_empty(),
+        "anchored vertices displaced, at (voxels): {sunk:?}"
+    );
     // At rest: no free vertex moves (one left with no element keeps the
     // velocity it was made with, and no mass to move).
     let fastest = (0..m.vertex_count())
@@ -176,25 +199,5 @@ fn a_block_cut_in_the_implicit_mode_stands_in_two_halves_that_sag_as_e_says() {
     assert!(
         fastest < 1e-5,
         "at rest: the fastest vertex moves {fastest} m/s"
-    );
-}
-
-/// What the halves do not do yet: beside the cut, where the elements
-/// were made by reconstruction, the top sags a fifth more than E says
-/// (0.80 of it) and the outer sides a tenth less, each half leaning
-/// towards the cut by about 0.1 µm. The same block cut without
-/// reconstruction (`ops: 0`) sags as E says everywhere (0.996–1.002), and
-/// `Mode::Force` shows the same lean (0.32 of E beside the cut against
-/// 0.37 uncut): the made elements, not the implicit solve
-/// (`docs/notes.md`, "Cutting: left out and noticed").
-#[test]
-#[ignore = "made elements leave the cut's neighbourhood softer (0.80 of E): docs/notes.md"]
-fn beside_the_cut_the_top_sags_as_e_says() {
-    let (c, _) = cut_and_settled();
-    let (m, s) = (&c.tissue.model, &c.tissue.state);
-    let ratio = analytic_sag() / top_sag(m, s, CUT_X - 1.0..=CUT_X + 1.0);
-    assert!(
-        (0.85..=1.15).contains(&ratio),
-        "beside the cut: effective over configured E {ratio}"
     );
 }

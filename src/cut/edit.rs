@@ -62,7 +62,8 @@ impl Cutter {
     /// each group's elements share one vertex, different groups different
     /// ones. New copies take the state of the vertex their group used, or
     /// of any vertex at `p`, or `fresh` (a new point's interpolated
-    /// displacement and velocity). Returns the copies made.
+    /// displacement and velocity; at rest when an anchor holds `p`).
+    /// Returns the copies made.
     pub(crate) fn resolve_point(
         &mut self,
         t: &mut Topology,
@@ -113,7 +114,12 @@ impl Cutter {
                                 t.fixed[s],
                             )
                         }
-                        (None, Some((u, vel))) => (u, vel, t.anchored(p)),
+                        // An anchor holds its points at rest: a point made
+                        // there stays at rest, not where the element's
+                        // displacement would put it (it would be held
+                        // there, sunk, for good).
+                        (None, Some(_)) if t.anchored(p) => ([0.0; 3], [0.0; 3], true),
+                        (None, Some((u, vel))) => (u, vel, false),
                         (None, None) => ([0.0; 3], [0.0; 3], t.anchored(p)),
                     };
                     let v = model.add_vertex(state, p, u, vel)?;
