@@ -34,24 +34,27 @@ struct Recorded {
 }
 
 fn recorded() -> Recorded {
+    record(SCENE, &["--clock", "virtual", "--ticks", "80"])
+}
+
+/// `scene` pressed by `PRESS` under `grm run … args`, recorded.
+fn record(scene_text: &str, args: &[&str]) -> Recorded {
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("cube-8.ron");
     let traj = dir.path().join("press.ron");
     let rec = dir.path().join("run.rec");
-    std::fs::write(&scene, SCENE).unwrap();
+    std::fs::write(&scene, scene_text).unwrap();
     std::fs::write(&traj, PRESS).unwrap();
-    let out = grm(&[
+    let mut all = vec![
         "run",
         scene.to_str().unwrap(),
         "--trajectory",
         traj.to_str().unwrap(),
-        "--clock",
-        "virtual",
-        "--ticks",
-        "80",
         "--record",
         rec.to_str().unwrap(),
-    ]);
+    ];
+    all.extend_from_slice(args);
+    let out = grm(&all);
     assert!(out.status.success(), "{}", said(&out));
     Recorded { dir, scene, rec }
 }
@@ -318,27 +321,11 @@ const IMPLICIT_SCENE: &str = "Scene(
 /// now says so in `i` lines, and replay runs them.
 #[test]
 fn issue_15_a_real_clock_implicit_run_replays_its_iterations() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = dir.path().join("implicit.ron");
-    let traj = dir.path().join("press.ron");
-    let rec = dir.path().join("run.rec");
-    std::fs::write(&scene, IMPLICIT_SCENE).unwrap();
-    std::fs::write(&traj, PRESS).unwrap();
-    let out = grm(&[
-        "run",
-        scene.to_str().unwrap(),
-        "--trajectory",
-        traj.to_str().unwrap(),
-        "--clock",
-        "real",
-        "--ticks",
-        "60",
-        "--budget-us",
-        "20",
-        "--record",
-        rec.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", said(&out));
+    let r = record(
+        IMPLICIT_SCENE,
+        &["--clock", "real", "--ticks", "60", "--budget-us", "20"],
+    );
+    let rec = r.rec;
     let text = std::fs::read_to_string(&rec).unwrap();
     let counts: Vec<&str> = text.lines().filter_map(|l| l.strip_prefix("i ")).collect();
     // The first tick runs the configured 12 (no iteration timed yet),
