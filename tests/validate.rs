@@ -169,7 +169,15 @@ fn a_step_above_the_critical_one_is_caught_as_diverged() {
 fn every_case_reports_both_models_at_both_moduli_with_its_chart() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("validate.png");
-    let c = cases(&["--png", png.to_str().unwrap()]);
+    // The bounded mode and ν 0 everywhere: the harness, quickly.
+    let c = cases(&[
+        "--mode",
+        "bounded",
+        "--nu",
+        "0",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
     assert_eq!(c.len(), 4 * 2 * 2);
     for x in &c {
         let name = format!("{} {} {}", x["test"], x["model"], x["E_pa"]);
@@ -186,7 +194,7 @@ fn every_case_reports_both_models_at_both_moduli_with_its_chart() {
         cost(x);
         match x["test"].as_str().unwrap() {
             "poisson" => {
-                assert!(x["ratio"].is_null(), "no ν is configured today");
+                assert!(x["ratio"].is_null(), "ν 0 is configured: no ratio");
                 assert_eq!(num(x, "nu"), measured);
             }
             test => {
@@ -260,4 +268,38 @@ fn the_implicit_mode_holds_e_and_nu_at_1_khz() {
         let over = cost(c);
         assert!(over > 1.0, "implicit over bounded {over}: {c:#}");
     }
+}
+
+/// Without `--mode` and `--nu`, `grm validate` runs what issue 15 asks to
+/// be shown: the implicit mode at 10 iterations, the cases of E at ν 0
+/// and the compression at tissue's ν 0.45, its ratio over that; Hertz's
+/// formula then takes the block's own ν (0), not the compression's.
+#[test]
+fn the_defaults_are_the_stiffness_true_step_and_tissue_nu_in_the_compression() {
+    let c = cases(&[
+        "--case",
+        "poisson,hertz",
+        "--model",
+        "voxel",
+        "--young",
+        "50000",
+    ]);
+    assert_eq!(c.len(), 2);
+    for x in &c {
+        assert_eq!(x["mode"], "implicit(10, rho 0)", "{x:#}");
+        assert_eq!(x["settled"], true, "{x:#}");
+    }
+    let poisson = c.iter().find(|x| x["test"] == "poisson").unwrap();
+    let nu = num(poisson, "nu");
+    assert!((nu - 0.45).abs() <= 0.05, "ν {nu}");
+    assert!(close(num(poisson, "ratio"), nu / 0.45, 1e-12));
+    let hertz = c.iter().find(|x| x["test"] == "hertz").unwrap();
+    assert_eq!(num(hertz, "nu"), 0.0, "{hertz:#}");
+    assert!(
+        hertz["nu_source"]
+            .as_str()
+            .unwrap()
+            .starts_with("configured"),
+        "{hertz:#}"
+    );
 }

@@ -1,5 +1,7 @@
 //! `grm validate [--json] [--png FILE] [--mode force|bounded|implicit]
-//! [--iterations N] [--rho R] [--nu NU] [--rate HZ] [--quick]`: the model against analytic answers — a column's sag under
+//! [--iterations N] [--rho R] [--nu NU] [--rate HZ] [--quick]` (default:
+//! the implicit mode, 10 iterations, ν 0.45 in the compression and 0 in
+//! the cases of E): the model against analytic answers — a column's sag under
 //! its own weight, Hertz indentation by the ball tool, a cantilever's tip
 //! deflection, and the Poisson ratio of a compressed block — each as
 //! effective over configured E, the GRM and the voxel model side by
@@ -28,18 +30,23 @@ pub struct Args {
     /// Write a chart of the ratios, per case and model, to this PNG.
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
-    /// The stiffness mode (default: the model's default, bounded).
-    #[arg(long, value_enum, default_value = "bounded")]
+    /// The stiffness mode (default: implicit, the integrator that holds
+    /// the configured stiffness at 1 kHz; `bounded` is the model's
+    /// default mode, `force` the plain explicit one).
+    #[arg(long, value_enum, default_value = "implicit")]
     mode: ModeArg,
     /// Jacobi iterations per step of `--mode implicit`.
-    #[arg(long, default_value_t = 20, value_parser = iterations)]
+    #[arg(long, default_value_t = 10, value_parser = iterations)]
     iterations: u32,
     /// Chebyshev's spectral radius of `--mode implicit`, in [0, 1).
     #[arg(long, default_value_t = 0.0, value_parser = rho)]
     rho: f64,
-    /// The material's Poisson ratio (the volume term of `--mode implicit`).
-    #[arg(long, default_value_t = 0.0, value_parser = poisson)]
-    nu: f64,
+    /// The material's Poisson ratio in every case (the volume term of
+    /// `--mode implicit`). Default: 0 in the column, the cantilever and
+    /// Hertz, whose ratios are of E, and 0.45 (tissue's) in the
+    /// compression, whose ratio is of ν.
+    #[arg(long, value_parser = poisson)]
+    nu: Option<f64>,
     /// Ticks (model steps) per second.
     #[arg(long, default_value_t = 1000.0, value_parser = rate)]
     rate: f64,
@@ -126,6 +133,18 @@ fn modulus(s: &str) -> Result<f64, String> {
     }
 }
 
+/// The Poisson ratio of the compression when `--nu` is not given.
+pub const COMPRESSION_NU: f64 = 0.45;
+
+/// The material's ν in `test`: `--nu` when given, else 0 in the cases
+/// of E and [`COMPRESSION_NU`] in the compression.
+fn case_nu(given: Option<f64>, test: Test) -> f64 {
+    given.unwrap_or(match test {
+        Test::Poisson => COMPRESSION_NU,
+        _ => 0.0,
+    })
+}
+
 /// The cases in the order they run: the compression first, so that Hertz
 /// takes the model's measured ν.
 const ORDER: [Test; 4] = [Test::Poisson, Test::Column, Test::Cantilever, Test::Hertz];
@@ -140,7 +159,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 rho: args.rho,
             },
         },
-        poisson: args.nu,
+        poisson: 0.0,
         rate_hz: args.rate,
         density: 1000.0,
         gravity: args.gravity,
@@ -163,19 +182,28 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut out: Vec<Outcome> = Vec::new();
     for &e in &args.young {
         for &voxel in &models {
+            // The compression's measured ν, and the ν it was run at.
             let mut nu = None;
             for &test in &tests {
+                let setup = Setup {
+                    poisson: case_nu(args.nu, test),
+                    ..setup
+                };
                 let label = format!(
                     "{} {} E {e} Pa",
                     test.name(),
                     if voxel { "voxel" } else { "grm" }
                 );
                 bar.set_message(label.clone());
-                let o = cases::run(&setup, test, e, voxel, nu, &|t| {
+                // Hertz takes the compression's measured ν when the
+                // compression ran at Hertz's own (the model's ν is what
+                // the dent feels); else the configured one.
+                let measured = nu.and_then(|(at, nu)| (at == setup.poisson).then_some(nu));
+                let o = cases::run(&setup, test, e, voxel, measured, &|t| {
                     bar.set_message(format!("{label}: tick {t}"))
                 })?;
                 if test == Test::Poisson && o.settled {
-                    nu = o.nu;
+                    nu = o.nu.map(|nu| (setup.poisson, nu));
                 }
                 out.push(o);
                 bar.inc(1);

@@ -70,8 +70,9 @@ pub struct Setup {
     pub gravity: f64,
     /// Coarser grids and a shorter tick cap, the same code path.
     pub quick: bool,
-    /// The material's Poisson ratio (`Material::poisson`; only the
-    /// implicit mode uses it, for its volume term).
+    /// The case's material Poisson ratio (`Material::poisson`; only the
+    /// implicit mode uses it, for its volume term): `--nu`, or the case's
+    /// default (`super::case_nu`).
     pub poisson: f64,
     /// The Hertz ball's radius, voxels (default 8; not with `quick`).
     pub hertz_radius_voxels: u32,
@@ -336,11 +337,11 @@ pub fn run(
                     nu,
                     "measured (poisson, same model and E), clamped to [0, 0.49]",
                 ),
-                None if setup.poisson > 0.0 => (
+                None => (
                     setup.poisson,
-                    "configured (--nu; the poisson case not run), clamped to [0, 0.49]",
+                    "configured (the block's material; the poisson case not run at it), \
+                     clamped to [0, 0.49]",
                 ),
-                None => (0.0, "assumed 0"),
             };
             let nu = nu.clamp(0.0, 0.49);
             let (m, r, d) = hertz(setup, e, voxel, progress)?;
