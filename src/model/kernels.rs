@@ -169,7 +169,66 @@ pub(crate) fn elastic_batches(
     range: std::ops::Range<usize>,
 ) -> usize {
     let (qs, os) = batch_spans(model, range.clone());
-    elastic_into(model, &state.u, &mut state.q[qs], &mut ws.out[os], range)
+    let u = Displacements::of(&state.u);
+    elastic_into(model, u, &mut state.q[qs], &mut ws.out[os], range)
+}
+
+/// The displacements phase (a) gathers from: each component's array of
+/// `len` values (the vertices and the dummy), read through pointers so
+/// that the fused pass on a pool ([`super::pooled`]) may update, while
+/// other workers gather, the vertices that no element still to run
+/// reads (their last batch done).
+#[derive(Clone, Copy)]
+pub(crate) struct Displacements<'a> {
+    ptr: [*const f32; 3],
+    len: usize,
+    _arrays: std::marker::PhantomData<&'a [f32]>,
+}
+
+// SAFETY: a `Displacements` only reads; its makers promise that nothing
+// writes an index while a reader reads it (`from_raw`), or borrow the
+// arrays shared (`of`).
+unsafe impl Sync for Displacements<'_> {}
+unsafe impl Send for Displacements<'_> {}
+
+impl<'a> Displacements<'a> {
+    /// A state's displacements, borrowed for the reads.
+    pub(crate) fn of(u: &'a [Vec<f32>; 3]) -> Self {
+        let len = u[0].len();
+        assert!(u.iter().all(|c| c.len() == len));
+        Self {
+            ptr: [0, 1, 2].map(|c| u[c].as_ptr()),
+            len,
+            _arrays: std::marker::PhantomData,
+        }
+    }
+
+    /// The arrays at `ptr`, each `len` long.
+    ///
+    /// # Safety
+    ///
+    /// Each pointer is valid for reads of `len` values for `'a`, and no
+    /// index a kernel gathers is written while it reads it.
+    pub(crate) unsafe fn from_raw(ptr: [*const f32; 3], len: usize) -> Self {
+        Self {
+            ptr,
+            len,
+            _arrays: std::marker::PhantomData,
+        }
+    }
+
+    /// Component `c` of vertex `k`.
+    ///
+    /// # Safety
+    ///
+    /// `k < len`.
+    #[inline(always)]
+    unsafe fn get(self, c: usize, k: usize) -> f32 {
+        debug_assert!(k < self.len);
+        // SAFETY: `k < len` (the caller's promise) and the pointer is valid
+        // for `len` reads (the maker's).
+        unsafe { *self.ptr[c].add(k) }
+    }
 }
 
 /// Where in `State::q` and in `Workspace::out` the batches `range` write:
@@ -198,7 +257,7 @@ pub(crate) fn batch_spans(
 /// When a batch's rotation or slots are not inside `q` or `out`.
 pub(crate) fn elastic_into(
     model: &Model,
-    u: &[Vec<f32>; 3],
+    u: Displacements,
     q: &mut [f32],
     out: &mut [f32],
     range: std::ops::Range<usize>,
@@ -265,7 +324,7 @@ macro_rules! elastic_x86 {
         #[target_feature(enable = $features)]
         fn $name(
             model: &Model,
-            u: &[Vec<f32>; 3],
+            u: Displacements,
             q_all: &mut [f32],
             out_all: &mut [f32],
             at: Pieces,
@@ -274,7 +333,7 @@ macro_rules! elastic_x86 {
             use std::arch::x86_64::*;
 
             let iters = model.params.rotation_iterations;
-            let (ux, uy, uz) = (u[0].as_ptr(), u[1].as_ptr(), u[2].as_ptr());
+            let [ux, uy, uz] = u.ptr;
             let zero = _mm256_setzero_ps();
             let h = _mm256_set1_ps(model.voxel_size as f32);
             // One per batch of a pair. Written for vertex `i` of a batch
@@ -564,14 +623,13 @@ elastic_x86!(elastic_avx512vl, "avx2,fma,avx512f,avx512vl");
 #[inline(always)]
 fn elastic_body<const FMA: bool>(
     model: &Model,
-    u: &[Vec<f32>; 3],
+    u: Displacements,
     q_all: &mut [f32],
     out_all: &mut [f32],
     at: Pieces,
     range: std::ops::Range<usize>,
 ) -> usize {
     let iters = model.params.rotation_iterations;
-    let [ux, uy, uz] = u;
     let h = model.voxel_size as f32;
     let count = range.len();
     for b in range {
@@ -601,7 +659,7 @@ fn elastic_body<const FMA: bool>(
         let mut sum = [[0f32; L]; 3];
         let mut a = [[0f32; L]; 9];
         for i in 0..n {
-            let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
+            let g = gather(&idx[i * L..(i + 1) * L], u);
             let r = &rest(i);
             for c in 0..3 {
                 for l in 0..L {
@@ -640,7 +698,7 @@ fn elastic_body<const FMA: bool>(
         let mean = sum.map(|s| s.map(|x| x * inv_n));
         let mut net = [[0f32; L]; 3];
         for i in 0..n {
-            let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
+            let g = gather(&idx[i * L..(i + 1) * L], u);
             let r = &rest(i);
             let o = &mut out[i * 3 * L..(i + 1) * 3 * L];
             for row in 0..3 {
@@ -668,18 +726,17 @@ fn elastic_body<const FMA: bool>(
 }
 
 #[inline(always)]
-fn gather(idx: &[u32], ux: &[f32], uy: &[f32], uz: &[f32]) -> [Lanes; 3] {
+fn gather(idx: &[u32], u: Displacements) -> [Lanes; 3] {
     let mut g = [[0f32; L]; 3];
     for l in 0..L {
         let k = idx[l] as usize;
-        debug_assert!(k < ux.len() && k < uy.len() && k < uz.len());
         // SAFETY: every index in `Model::idx` is below the vertex count
         // plus one (the dummy), the length of each displacement array;
         // `Model::new` writes only such indices.
         unsafe {
-            g[0][l] = *ux.get_unchecked(k);
-            g[1][l] = *uy.get_unchecked(k);
-            g[2][l] = *uz.get_unchecked(k);
+            g[0][l] = u.get(0, k);
+            g[1][l] = u.get(1, k);
+            g[2][l] = u.get(2, k);
         }
     }
     g
@@ -918,8 +975,98 @@ pub fn update(model: &Model, state: &mut State, ws: &Workspace) -> usize {
 pub(crate) fn update_checked(model: &Model, state: &mut State, ws: &Workspace) -> usize {
     let tiles = model.tiles.len();
     let (mut span, tile_u) = Span::all(state);
-    update_tiles(model, &mut span, &ws.force, 0..model.nv, tile_u, 0..tiles);
+    let force = ws.force.each_ref().map(|f| f.as_slice());
+    update_tiles(model, &mut span, force, 0..model.nv, tile_u, 0..tiles);
     model.nv
+}
+
+/// Phase (d) for the vertices `range` of `span`, from `force`, the
+/// pieces of `Workspace::force` that begin at `span.base`: what
+/// [`update_tiles`] does to them, bit for bit.
+pub(crate) fn update_vertices(
+    model: &Model,
+    span: &mut Span,
+    force: [&[f32]; 3],
+    range: std::ops::Range<usize>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if kernel() != Kernel::Portable {
+        // SAFETY: a kernel other than the portable one is chosen only where
+        // the processor has AVX2 and FMA (`Kernel::available`).
+        return unsafe { update_vertices_avx2(model, span, force, range) };
+    }
+    update_body::<false>(model, span, force, range);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn update_vertices_avx2(
+    model: &Model,
+    span: &mut Span,
+    force: [&[f32]; 3],
+    range: std::ops::Range<usize>,
+) {
+    update_body::<true>(model, span, force, range);
+}
+
+/// Phase (d) for the vertices `range` of `span` (from `force`, as
+/// [`update_vertices`]), returning their displacements' ranges: what
+/// [`update_tiles`] gives for a tile of exactly these vertices, bit for
+/// bit.
+pub(crate) fn update_ranged(
+    model: &Model,
+    span: &mut Span,
+    force: [&[f32]; 3],
+    range: std::ops::Range<usize>,
+) -> [[f32; 3]; 2] {
+    #[cfg(target_arch = "x86_64")]
+    if kernel() != Kernel::Portable {
+        // SAFETY: as in `update_vertices`.
+        return unsafe { update_ranged_avx2(model, span, force, range) };
+    }
+    update_body::<false>(model, span, force, range.clone());
+    let local = range.start - span.base..range.end - span.base;
+    let mut out = [[0f32; 3]; 2];
+    for c in 0..3 {
+        (out[0][c], out[1][c]) = min_max(&span.u[c][local.clone()]);
+    }
+    out
+}
+
+/// Phase (d) for tile `t`'s vertices right after their summation (fused
+/// into the tile pass), from `force` (as [`update_vertices`]): every
+/// vertex but those `late` names, whose forces are summed again later
+/// (a crossing vertex on a pool, a deferred one) and which are updated
+/// then. With none late (`any_late` false) it returns the tile's
+/// displacement ranges, as [`update_tiles`] gives them; otherwise `None`,
+/// and the ranges are taken ([`tile_ranges_into`]) once the late
+/// vertices are updated. Returns the vertices updated too.
+pub(crate) fn update_tile(
+    model: &Model,
+    span: &mut Span,
+    force: [&[f32]; 3],
+    t: usize,
+    any_late: bool,
+    mut late: impl FnMut(usize) -> bool,
+) -> (Option<[[f32; 3]; 2]>, usize) {
+    let (v0, v1) = (
+        model.tiles[t].vertices.0 as usize,
+        model.tiles[t].vertices.1 as usize,
+    );
+    if !any_late {
+        return (Some(update_ranged(model, span, force, v0..v1)), v1 - v0);
+    }
+    // The runs between the late vertices.
+    let (mut at, mut done) = (v0, 0);
+    for v in v0..v1 {
+        if late(v) {
+            update_vertices(model, span, force, at..v);
+            done += v - at;
+            at = v + 1;
+        }
+    }
+    update_vertices(model, span, force, at..v1);
+    (None, done + v1 - at)
 }
 
 /// Phase (d) for the vertices `range` of `span`, and the displacement
@@ -935,7 +1082,7 @@ pub(crate) fn update_checked(model: &Model, state: &mut State, ws: &Workspace) -
 pub(crate) fn update_tiles(
     model: &Model,
     span: &mut Span,
-    force: &[Vec<f32>; 3],
+    force: [&[f32]; 3],
     range: std::ops::Range<usize>,
     tile_u: &mut [[[f32; 3]; 2]],
     tiles: std::ops::Range<usize>,
@@ -955,7 +1102,7 @@ pub(crate) fn update_tiles(
 fn update_tiles_avx2(
     model: &Model,
     span: &mut Span,
-    force: &[Vec<f32>; 3],
+    force: [&[f32]; 3],
     range: std::ops::Range<usize>,
     tile_u: &mut [[[f32; 3]; 2]],
     tiles: std::ops::Range<usize>,
@@ -989,7 +1136,7 @@ fn update_tiles_avx2(
 fn update_ranged_avx2(
     model: &Model,
     span: &mut Span,
-    force: &[Vec<f32>; 3],
+    force: [&[f32]; 3],
     range: std::ops::Range<usize>,
 ) -> [[f32; 3]; 2] {
     use std::arch::x86_64::*;
@@ -1008,7 +1155,7 @@ fn update_ranged_avx2(
         let (u, v, f) = (
             &mut span.u[c][local.clone()],
             &mut span.v[c][local.clone()],
-            &force[c][range.clone()],
+            &force[c][local.clone()],
         );
         let gc = _mm256_set1_ps(g[c]);
         let mut lo = _mm256_set1_ps(f32::INFINITY);
@@ -1070,7 +1217,7 @@ fn update_ranged_avx2(
 fn update_body<const FMA: bool>(
     model: &Model,
     span: &mut Span,
-    force: &[Vec<f32>; 3],
+    force: [&[f32]; 3],
     range: std::ops::Range<usize>,
 ) {
     let dt = model.params.timestep as f32;
@@ -1085,13 +1232,36 @@ fn update_body<const FMA: bool>(
         let (u, v, f) = (
             &mut span.u[c][local.clone()],
             &mut span.v[c][local.clone()],
-            &force[c][range.clone()],
+            &force[c][local.clone()],
         );
         for i in 0..range.len() {
             let acc = madd::<FMA>(f[i], im[i], g[c] * free[i]);
             let vel = madd::<FMA>(dt, acc, v[i]) * damp[i];
             v[i] = vel;
             u[i] = madd::<FMA>(dt * free[i], vel, u[i]);
+        }
+    }
+}
+
+/// Phase (d) for the deferred vertices, after their second summation
+/// (the tile pass left them). Returns the vertices updated.
+pub(crate) fn update_deferred(model: &Model, state: &mut State, ws: &Workspace) -> usize {
+    let (mut span, _) = Span::all(state);
+    let force = ws.force.each_ref().map(|f| f.as_slice());
+    for &v in model.deferred.iter() {
+        let v = v as usize;
+        update_vertices(model, &mut span, force, v..v + 1);
+    }
+    model.deferred.len()
+}
+
+/// The displacement ranges of the tiles among `tiles` that hold deferred
+/// vertices, once those are updated ([`update_deferred`]).
+pub(crate) fn deferred_ranges(model: &Model, state: &mut State, tiles: std::ops::Range<usize>) {
+    let (span, tile_u) = Span::all(state);
+    for t in tiles {
+        if model.tile_deferred[t] > 0 {
+            tile_ranges_into(model, &span, &mut tile_u[t..t + 1], t..t + 1);
         }
     }
 }
@@ -1425,16 +1595,17 @@ mod tests {
         elastic(&m, &mut a, &mut ws);
         summation(&m, &mut ws);
         let tiles = m.tiles.len();
+        let force = ws.force.each_ref().map(|f| f.as_slice());
         {
             let (mut span, tile_u) = Span::all(&mut a);
-            update_tiles(&m, &mut span, &ws.force, 0..m.nv, tile_u, 0..tiles);
+            update_tiles(&m, &mut span, force, 0..m.nv, tile_u, 0..tiles);
         }
         {
             let (mut span, tile_u) = Span::all(&mut b);
             if kernel() == Kernel::Portable {
-                update_body::<false>(&m, &mut span, &ws.force, 0..m.nv);
+                update_body::<false>(&m, &mut span, force, 0..m.nv);
             } else {
-                update_body::<true>(&m, &mut span, &ws.force, 0..m.nv);
+                update_body::<true>(&m, &mut span, force, 0..m.nv);
             }
             tile_ranges_into(&m, &span, tile_u, 0..tiles);
         }
@@ -1477,7 +1648,7 @@ mod tests {
                 batch0: 0,
                 slot0: 0,
             };
-            elastic_body::<false>(&m, &b.u, &mut b.q, &mut wb.out, at, all);
+            elastic_body::<false>(&m, Displacements::of(&b.u), &mut b.q, &mut wb.out, at, all);
         }
         let scale = wa.out.iter().fold(0f32, |x, y| x.max(y.abs()));
         assert!(scale > 0.0);

@@ -400,6 +400,17 @@ impl<'a, T> Parts<'a, T> {
         }
     }
 
+    /// The slice's first element, for reads of indices no piece in use
+    /// holds.
+    pub(crate) fn as_ptr(&self) -> *const T {
+        self.ptr
+    }
+
+    /// The slice's length.
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
     /// The piece `range` of the slice.
     ///
     /// # Safety
