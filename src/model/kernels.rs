@@ -1036,18 +1036,18 @@ pub(crate) fn update_ranged(
 /// Phase (d) for tile `t`'s vertices right after their summation (fused
 /// into the tile pass), from `force` (as [`update_vertices`]): every
 /// vertex but those `late` names, whose forces are summed again later
-/// (a crossing vertex on a pool, a deferred one) and which are updated
-/// then. With none late (`any_late` false) it returns the tile's
-/// displacement ranges, as [`update_tiles`] gives them; otherwise `None`,
-/// and the ranges are taken ([`tile_ranges_into`]) once the late
-/// vertices are updated. Returns the vertices updated too.
+/// (a deferred one) and which are updated then. With none late
+/// (`any_late` false) it returns the tile's displacement ranges, as
+/// [`update_tiles`] gives them; otherwise `None`, and the ranges are
+/// taken ([`tile_ranges_into`]) once the late vertices are updated.
+/// Returns the vertices updated too.
 pub(crate) fn update_tile(
     model: &Model,
     span: &mut Span,
     force: [&[f32]; 3],
     t: usize,
     any_late: bool,
-    mut late: impl FnMut(usize) -> bool,
+    late: impl FnMut(usize) -> bool,
 ) -> (Option<[[f32; 3]; 2]>, usize) {
     let (v0, v1) = (
         model.tiles[t].vertices.0 as usize,
@@ -1056,17 +1056,164 @@ pub(crate) fn update_tile(
     if !any_late {
         return (Some(update_ranged(model, span, force, v0..v1)), v1 - v0);
     }
-    // The runs between the late vertices.
-    let (mut at, mut done) = (v0, 0);
-    for v in v0..v1 {
-        if late(v) {
-            update_vertices(model, span, force, at..v);
-            done += v - at;
-            at = v + 1;
+    let local = v0 - span.base..v1 - span.base;
+    assert!(local.end <= span.u[0].len() && force.iter().all(|f| f.len() >= local.end));
+    let raw = RawState {
+        base: span.base,
+        u: span.u.each_mut().map(|x| x.as_mut_ptr()),
+        v: span.v.each_mut().map(|x| x.as_mut_ptr()),
+    };
+    let force = force.map(|f| &f[local.start..]);
+    // SAFETY: the span holds vertices `v0..v1` (checked), borrowed
+    // mutably here, and `force` from `v0` on.
+    let done = unsafe { update_except(model, raw, force, v0..v1, late) };
+    (None, done)
+}
+
+/// A state's displacements and velocities from vertex `base` on, through
+/// pointers, for [`update_except`].
+#[derive(Clone, Copy)]
+pub(crate) struct RawState {
+    pub base: usize,
+    pub u: [*mut f32; 3],
+    pub v: [*mut f32; 3],
+}
+
+/// Phase (d) for the vertices `range` but those `late` names (asked in
+/// vertex order, once each), from `force`, the pieces of
+/// `Workspace::force` that begin at `range.start`: each updated vertex
+/// as [`update_vertices`] updates it, bit for bit; a late vertex's `u`
+/// and `v` are read but not written. Eight vertices to a register, the
+/// late ones' lanes masked out of the stores. Returns the vertices
+/// updated.
+///
+/// # Safety
+///
+/// `state`'s pointers are valid for reads and writes of the vertices
+/// `range`; no other thread writes any of them meanwhile, nor reads one
+/// that is not late.
+pub(crate) unsafe fn update_except(
+    model: &Model,
+    state: RawState,
+    force: [&[f32]; 3],
+    range: std::ops::Range<usize>,
+    mut late: impl FnMut(usize) -> bool,
+) -> usize {
+    assert!(force.iter().all(|f| f.len() >= range.len()) && range.start >= state.base);
+    #[cfg(target_arch = "x86_64")]
+    if kernel() != Kernel::Portable {
+        // SAFETY: a kernel other than the portable one is chosen only where
+        // the processor has AVX2 and FMA (`Kernel::available`); the rest
+        // is the caller's promise.
+        return unsafe { update_except_avx2(model, state, force, range, late) };
+    }
+    let mut done = 0;
+    for i in range.clone() {
+        if !late(i) {
+            // SAFETY: the caller's promise.
+            unsafe { update_one::<false>(model, state, force, i - range.start, i) };
+            done += 1;
         }
     }
-    update_vertices(model, span, force, at..v1);
-    (None, done + v1 - at)
+    done
+}
+
+/// [`update_body`] for vertex `i`, whose force is at `k` in `force`.
+///
+/// # Safety
+///
+/// As [`update_except`], for vertex `i`.
+#[inline(always)]
+unsafe fn update_one<const FMA: bool>(
+    model: &Model,
+    state: RawState,
+    force: [&[f32]; 3],
+    k: usize,
+    i: usize,
+) {
+    let dt = model.params.timestep as f32;
+    let g = model.params.gravity.map(|x| x as f32);
+    let (im, free, damp) = (model.inv_mass[i], model.free[i], model.damp[i]);
+    let j = i - state.base;
+    for c in 0..3 {
+        // SAFETY: the caller's promise.
+        unsafe {
+            let (u, v) = (state.u[c].add(j), state.v[c].add(j));
+            let acc = madd::<FMA>(force[c][k], im, g[c] * free);
+            let vel = madd::<FMA>(dt, acc, *v) * damp;
+            *v = vel;
+            *u = madd::<FMA>(dt * free, vel, *u);
+        }
+    }
+}
+
+/// [`update_except`] in eight-lane registers: the arithmetic of
+/// [`update_ranged_avx2`], the stores masked.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn update_except_avx2(
+    model: &Model,
+    state: RawState,
+    force: [&[f32]; 3],
+    range: std::ops::Range<usize>,
+    mut late: impl FnMut(usize) -> bool,
+) -> usize {
+    use std::arch::x86_64::*;
+    let dt = model.params.timestep as f32;
+    let g = model.params.gravity.map(|x| x as f32);
+    let n = range.len();
+    let (im, free, damp) = (
+        &model.inv_mass[range.clone()],
+        &model.free[range.clone()],
+        &model.damp[range.clone()],
+    );
+    let j0 = range.start - state.base;
+    let dtv = _mm256_set1_ps(dt);
+    let whole = n - n % L;
+    let mut done = 0;
+    let mut i = 0;
+    while i < whole {
+        let mut mask = [0i32; L];
+        for (l, m) in mask.iter_mut().enumerate() {
+            if !late(range.start + i + l) {
+                *m = -1;
+                done += 1;
+            }
+        }
+        // SAFETY: `i + 8 <= whole <= n`: the model's slices are cut to
+        // `range` and `force`'s are at least `n` long (checked); the state's
+        // pointers hold `range` (the caller's promise). Masked-out lanes
+        // are read, not written.
+        unsafe {
+            let m = _mm256_loadu_si256(mask.as_ptr() as *const __m256i);
+            let fr = _mm256_loadu_ps(free.as_ptr().add(i));
+            let imv = _mm256_loadu_ps(im.as_ptr().add(i));
+            let dmp = _mm256_loadu_ps(damp.as_ptr().add(i));
+            for c in 0..3 {
+                let (u, v) = (state.u[c].add(j0 + i), state.v[c].add(j0 + i));
+                let gc = _mm256_set1_ps(g[c]);
+                let acc = _mm256_fmadd_ps(
+                    _mm256_loadu_ps(force[c].as_ptr().add(i)),
+                    imv,
+                    _mm256_mul_ps(gc, fr),
+                );
+                let vel = _mm256_mul_ps(_mm256_fmadd_ps(dtv, acc, _mm256_loadu_ps(v)), dmp);
+                _mm256_maskstore_ps(v, m, vel);
+                let un = _mm256_fmadd_ps(_mm256_mul_ps(dtv, fr), vel, _mm256_loadu_ps(u));
+                _mm256_maskstore_ps(u, m, un);
+            }
+        }
+        i += L;
+    }
+    for k in whole..n {
+        let v = range.start + k;
+        if !late(v) {
+            // SAFETY: the caller's promise.
+            unsafe { update_one::<true>(model, state, force, k, v) };
+            done += 1;
+        }
+    }
+    done
 }
 
 /// Phase (d) for the vertices `range` of `span`, and the displacement
@@ -1278,6 +1425,34 @@ pub(crate) fn tile_ranges(model: &Model, state: &mut State) {
 /// [`tile_ranges`] for tiles `tiles`, whose vertices `span` holds, into
 /// `tile_u`, the piece of `State::tile_u` that begins at `tiles.start`.
 pub(crate) fn tile_ranges_into(
+    model: &Model,
+    span: &Span,
+    tile_u: &mut [[[f32; 3]; 2]],
+    tiles: std::ops::Range<usize>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if kernel() != Kernel::Portable {
+        // SAFETY: as in `update_vertices`.
+        return unsafe { tile_ranges_avx2(model, span, tile_u, tiles) };
+    }
+    tile_ranges_body(model, span, tile_u, tiles);
+}
+
+/// [`tile_ranges_body`] in eight-lane registers (the same lanes and
+/// compare-and-select: the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn tile_ranges_avx2(
+    model: &Model,
+    span: &Span,
+    tile_u: &mut [[[f32; 3]; 2]],
+    tiles: std::ops::Range<usize>,
+) {
+    tile_ranges_body(model, span, tile_u, tiles);
+}
+
+#[inline(always)]
+fn tile_ranges_body(
     model: &Model,
     span: &Span,
     tile_u: &mut [[[f32; 3]; 2]],

@@ -406,6 +406,12 @@ impl<'a, T> Parts<'a, T> {
         self.ptr
     }
 
+    /// The slice's first element, for writes of indices no piece in use
+    /// holds.
+    pub(crate) fn as_mut_ptr(&self) -> *mut T {
+        self.ptr
+    }
+
     /// The slice's length.
     pub(crate) fn len(&self) -> usize {
         self.len

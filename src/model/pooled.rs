@@ -209,29 +209,16 @@ pub(crate) fn elastic_summed(
                 done += tv1 - tv0;
                 continue;
             }
-            // The runs between the late vertices (crossing, in vertex
-            // order, or deferred).
+            // Every vertex but the late ones (crossing, in vertex order,
+            // or deferred).
             let mut next = crossed.iter().peekable();
-            let mut at = tv0;
-            for x in tv0..tv1 {
-                let is_crossing = next.next_if(|&&c| c as usize == x).is_some();
-                if is_crossing || (deferred && model.is_deferred[x]) {
-                    if at < x {
-                        // SAFETY: as above, for the vertices between late
-                        // ones.
-                        let mut span = unsafe { uv.span(at..x) };
-                        kernels::update_vertices(model, &mut span, forces(at), at..x);
-                        done += x - at;
-                    }
-                    at = x + 1;
-                }
-            }
-            if at < tv1 {
-                // SAFETY: as above.
-                let mut span = unsafe { uv.span(at..tv1) };
-                kernels::update_vertices(model, &mut span, forces(at), at..tv1);
-                done += tv1 - at;
-            }
+            let late = |x: usize| {
+                next.next_if(|&&c| c as usize == x).is_some() || (deferred && model.is_deferred[x])
+            };
+            // SAFETY: the tile's vertices are this worker's; other workers
+            // read only its crossing vertices, which are late (not
+            // written), and write none.
+            done += unsafe { kernels::update_except(model, uv.raw(), forces(tv0), tv0..tv1, late) };
         }
         terms.fetch_add(summed, Relaxed);
         updated.fetch_add(done, Relaxed);
@@ -428,6 +415,15 @@ impl<'a> Pieces<'a> {
         // SAFETY: each pointer is its array's, `len` long, borrowed for
         // 'a; the rest is the caller's promise.
         unsafe { Displacements::from_raw(ptr, self.u[0].len()) }
+    }
+
+    /// Every vertex, through pointers.
+    fn raw(&self) -> kernels::RawState {
+        kernels::RawState {
+            base: 0,
+            u: self.u.each_ref().map(|p| p.as_mut_ptr()),
+            v: self.v.each_ref().map(|p| p.as_mut_ptr()),
+        }
     }
 
     /// The vertices `range`.
