@@ -25,11 +25,14 @@
 // than zipped iterators in these numeric loops.
 #![allow(clippy::needless_range_loop)]
 
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+
 use super::build::rest_offset;
-use super::kernels;
+use super::kernels::{self, Span};
+use super::pool::{Parts, Pool, share};
 use super::step::{PhaseClock, StepReport};
 use super::tool::Tool;
-use super::{LANES, Model, State, Workspace};
+use super::{LANES, Model, State, Workspace, implicit_terms, pooled};
 
 const L: usize = LANES;
 
@@ -105,22 +108,19 @@ fn arest_inverse(model: &Model, b: usize, l: usize) -> Option<[f32; 9]> {
     Some([c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5]].map(|x| (x * i) as f32))
 }
 
-/// The precomputed `Arest⁻¹` of lane `l` of batch `b` (row-major), or
-/// `None` when the element is flat ([`arest_inverse`]).
-fn lane_inverse(model: &Model, b: usize, l: usize) -> Option<[f32; 9]> {
-    let m: [f32; 9] = std::array::from_fn(|k| model.arest_inv[(b * 9 + k) * L + l]);
-    (m[0] != 0.0).then_some(m)
-}
-
 /// How far from isotropic `μ Arest⁻¹` may be (largest entry of
 /// `I − μ Arest⁻¹`, `μ = tr(Arest) / 3`) for an element to count as
 /// isotropic: a cube of 8 corners, or of every vertex of a full lattice,
 /// is exactly so; rounding of `Arest` in `f32` is far below this.
 const ISOTROPIC: f32 = 1e-4;
 
-/// Recomputes lane `l` of batch `b`'s `Arest⁻¹` and whether it is
-/// anisotropic, from `Model::arest`: called wherever that is written
-/// (the model's build, a made element, a vacated lane).
+/// Recomputes lane `l` of batch `b`'s rest quantities from
+/// `Model::arest`, its offsets and centre: `Arest⁻¹`, whether it is
+/// anisotropic, and (for a batch in use) per vertex `g_i = Arest⁻¹ R0_i`
+/// and `|g_i|`, their largest and their sum, which the volume term and
+/// the Jacobi diagonal read instead of recomputing them each sweep.
+/// Called wherever those are written (the model's build, a made element,
+/// a vacated lane).
 pub(crate) fn refresh_lane(model: &mut Model, b: usize, l: usize) {
     let inv = arest_inverse(model, b, l);
     let m = inv.unwrap_or([0.0; 9]);
@@ -136,6 +136,23 @@ pub(crate) fn refresh_lane(model: &mut Model, b: usize, l: usize) {
             let id = if k % 4 == 0 { 1.0 } else { 0.0 };
             (id - mu * m[k]).abs() > ISOTROPIC
         });
+    if b < model.batches.len() {
+        let batch = model.batches[b];
+        let (mut most, mut sum) = (0f32, 0f32);
+        for i in 0..batch.n as usize {
+            let slot = batch.slot0 as usize + i;
+            let g = mat_vec(&m, rest(model, b, i, l));
+            for c in 0..3 {
+                model.rest_g[(slot * 3 + c) * L + l] = g[c];
+            }
+            let gn = norm(g);
+            model.rest_gn[slot * L + l] = gn;
+            most = most.max(gn);
+            sum += gn;
+        }
+        model.g_most[b * L + l] = most;
+        model.g_sum[b * L + l] = sum;
+    }
 }
 
 fn mat_vec(m: &[f32; 9], v: [f32; 3]) -> [f32; 3] {
@@ -160,259 +177,6 @@ fn rest(model: &Model, b: usize, i: usize, l: usize) -> [f32; 3] {
     })
 }
 
-/// Each element's share of its vertices' Jacobi diagonal into
-/// `ws.lane_diag`, then each vertex's `D_i` into `ws.diag`: the
-/// shape-matching Hessian's diagonal `s_e (1 − 1/n)`, and for the volume
-/// term Gershgorin's row bound `κ_e max_i |g_i| · √3 Σ_j |g_j|`
-/// (`g_i = Arest⁻¹ R0_i`), so that the iteration converges.
-fn diagonal(model: &Model, ws: &mut Workspace) {
-    let with_volume = has_volume(model);
-    for (b, batch) in model.batches.iter().enumerate() {
-        let n = batch.n as usize;
-        for l in 0..L {
-            let bl = b * L + l;
-            let mut d = model.scale[bl] * (1.0 - 1.0 / n as f32);
-            if with_volume
-                && nu(model, bl) > 0.0
-                && let Some(m) = lane_inverse(model, b, l)
-            {
-                let (mut most, mut sum) = (0f32, 0f32);
-                for i in 0..n {
-                    let g = norm(mat_vec(&m, rest(model, b, i, l)));
-                    most = most.max(g);
-                    sum += g;
-                }
-                d += kappa(model, bl) * most * 3f32.sqrt() * sum;
-            }
-            ws.lane_diag[bl] = d;
-        }
-    }
-    let h2 = (model.params.timestep * model.params.timestep) as f32;
-    for v in 0..model.nv {
-        let mut d = model.mass[v] / h2;
-        for &o in &model.inc[model.inc_start[v] as usize..model.inc_end[v] as usize] {
-            let slot = o as usize / (3 * L);
-            let lane = o as usize % (3 * L);
-            let b = model.slot_batch[slot] as usize;
-            d += ws.lane_diag[b * L + lane];
-            if model.anisotropic[b * L + lane] {
-                d += affine_diagonal(model, b, slot - model.batches[b].slot0 as usize, lane);
-            }
-        }
-        ws.diag[v] = d;
-    }
-}
-
-/// What the isotropic-affine term adds to vertex `i`'s Jacobi diagonal
-/// in lane `l` of batch `b`: Gershgorin's row bound of its affine part,
-/// so that `D` still bounds the Hessian's row and Jacobi converges (the
-/// diagonal alone, `s μ |Arest⁻¹ R0_i|²`, let a 50 kPa Hertz block
-/// diverge).
-fn affine_diagonal(model: &Model, b: usize, i: usize, l: usize) -> f32 {
-    let Some(m) = lane_inverse(model, b, l) else {
-        return 0.0;
-    };
-    let r0 = rest(model, b, i, l);
-    let mr = mat_vec(&m, r0);
-    let mu = (0..3)
-        .map(|d| model.arest[(b * 6 + d) * L + l])
-        .sum::<f32>()
-        / 3.0;
-    // Gershgorin's row of the affine part's Hessian, s μ |M⁻¹ R0_i| Σ_j
-    // |M⁻¹ R0_j|: its Gram matrix of the M⁻¹ R0_j has M⁻¹'s eigenvalues,
-    // up to μ / λ_min(M) times s, which a diagonal alone does not bound.
-    let n = model.batches[b].n as usize;
-    let sum: f32 = (0..n)
-        .map(|j| norm(mat_vec(&m, rest(model, b, j, l))))
-        .sum();
-    model.scale[b * L + l] * mu * norm(mr) * sum
-}
-
-/// The isotropic-affine term: for every anisotropic element, turns the
-/// affine part of eq. 1's energy isotropic. Split at rest-offset moment
-/// `M = Σ R0 R0ᵀ`, eq. 1's energy is
-/// `½ s (tr((F − R) M (F − R)ᵀ) + Σ |n_i|²)`, `F = A M⁻¹` the element's
-/// least-squares deformation gradient and `n_i = x_i − x̄ − F R0_i` what
-/// no affine map gives; an anisotropic `M` (hanging vertices on some
-/// faces only, a partial or elongated block) makes the element stiffer
-/// along its long moments and softer across them. This replaces the
-/// affine part by `½ s μ |F − R*|²`, `μ = tr(M) / 3`, `R*` the rotation of
-/// `F`: the energy of an isotropic element with the same `k_e`, the
-/// non-affine part unchanged. Added to the forces phase (a) wrote
-/// (`s (g_i − x_i)`, with the rotation `R` of `A`), per vertex:
-/// `s ((F − R) − μ (F − R*) M⁻¹) R0_i`, which sums to zero. Isotropic
-/// elements (every voxel) have none: their forces are eq. 1's. `R*` is
-/// found by the same fixed point as phase (a)'s, warm-started from
-/// `ws.affine_q`. Returns the element lanes done.
-fn isotropic_affine(model: &Model, state: &State, ws: &mut Workspace) -> usize {
-    let iters = model.params.rotation_iterations.max(1);
-    let mut lanes = 0;
-    for (b, batch) in model.batches.iter().enumerate() {
-        let n = batch.n as usize;
-        let s0 = batch.slot0 as usize;
-        for l in 0..L {
-            let bl = b * L + l;
-            if !model.anisotropic[bl] || model.lane_element[bl] == u32::MAX {
-                continue;
-            }
-            let Some(m) = lane_inverse(model, b, l) else {
-                continue;
-            };
-            lanes += 1;
-            let ar = |d: usize| model.arest[(b * 6 + d) * L + l];
-            let mu = (ar(0) + ar(1) + ar(2)) / 3.0;
-            // A = M + Σ u R0ᵀ (Σ R0 = 0).
-            let mut a = [
-                ar(0),
-                ar(3),
-                ar(4),
-                ar(3),
-                ar(1),
-                ar(5),
-                ar(4),
-                ar(5),
-                ar(2),
-            ];
-            for i in 0..n {
-                let v = model.idx[(s0 + i) * L + l] as usize;
-                let r0 = rest(model, b, i, l);
-                for row in 0..3 {
-                    for col in 0..3 {
-                        a[row * 3 + col] += state.u[row][v] * r0[col];
-                    }
-                }
-            }
-            let f = mat_mul(&a, &m);
-            let mut q = [0, 1, 2, 3].map(|c| ws.affine_q[(b * 4 + c) * L + l]);
-            let rs = polar(&f, &mut q, iters);
-            for c in 0..4 {
-                ws.affine_q[(b * 4 + c) * L + l] = q[c];
-            }
-            let rk = quat_matrix([0, 1, 2, 3].map(|c| state.q[(b * 4 + c) * L + l]));
-            // C = (F − R) − μ (F − R*) M⁻¹.
-            let mut fr = f;
-            for k in 0..9 {
-                fr[k] -= rs[k];
-            }
-            let frm = mat_mul(&fr, &m);
-            let c: [f32; 9] = std::array::from_fn(|k| (f[k] - rk[k]) - mu * frm[k]);
-            let s = model.scale[bl];
-            for i in 0..n {
-                let g = mat_vec(&c, rest(model, b, i, l));
-                for k in 0..3 {
-                    ws.out[((s0 + i) * 3 + k) * L + l] += s * g[k];
-                }
-            }
-        }
-    }
-    lanes
-}
-
-fn mat_mul(x: &[f32; 9], y: &[f32; 9]) -> [f32; 9] {
-    std::array::from_fn(|k| {
-        let (r, c) = (k / 3, k % 3);
-        (0..3).map(|j| x[r * 3 + j] * y[j * 3 + c]).sum()
-    })
-}
-
-/// The rotational part of `a` by phase (a)'s fixed point (turn by
-/// `Σ_k R_k × a_k / |Σ_k R_k · a_k|`, applied as the unit quaternion
-/// `(1, ω/2)` normalised), `iters` turns from the warm start `q`, which
-/// receives the result.
-fn polar(a: &[f32; 9], q: &mut [f32; 4], iters: u32) -> [f32; 9] {
-    let mut r = quat_matrix(*q);
-    for _ in 0..iters {
-        let (mut w, mut dot) = ([0f32; 3], 0f32);
-        for k in 0..3 {
-            let p = [r[k], r[3 + k], r[6 + k]];
-            let s = [a[k], a[3 + k], a[6 + k]];
-            w[0] += p[1] * s[2] - p[2] * s[1];
-            w[1] += p[2] * s[0] - p[0] * s[2];
-            w[2] += p[0] * s[1] - p[1] * s[0];
-            dot += p[0] * s[0] + p[1] * s[1] + p[2] * s[2];
-        }
-        let f = 0.5 / (dot.abs() + 1e-30);
-        let [hx, hy, hz] = w.map(|x| x * f);
-        let [qw, x, y, z] = *q;
-        let n = [
-            qw - hx * x - hy * y - hz * z,
-            x + hx * qw + (hy * z - hz * y),
-            y + hy * qw + (hz * x - hx * z),
-            z + hz * qw + (hx * y - hy * x),
-        ];
-        let inv = 1.0 / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]).sqrt();
-        *q = n.map(|x| x * inv);
-        r = quat_matrix(*q);
-    }
-    r
-}
-
-/// Adds each element's volume force `−κ_e e_v R Arest⁻¹ R0_i`,
-/// `e_v = tr(Rᵀ F) − 3`, to its forces in `ws.out` (after phase (a), whose
-/// rotations it takes). It sums to zero and has zero moment at the
-/// rotation's fixed point. Returns the element lanes done.
-fn volume(model: &Model, state: &State, ws: &mut Workspace) -> usize {
-    let mut lanes = 0;
-    for (b, batch) in model.batches.iter().enumerate() {
-        let n = batch.n as usize;
-        let s0 = batch.slot0 as usize;
-        for l in 0..L {
-            let bl = b * L + l;
-            if model.lane_element[bl] == u32::MAX || nu(model, bl) <= 0.0 {
-                continue;
-            }
-            let Some(m) = lane_inverse(model, b, l) else {
-                continue;
-            };
-            lanes += 1;
-            // D = Σ u R0ᵀ, so that F − I = D Arest⁻¹ (Arest Arest⁻¹ = I).
-            let mut d = [0f32; 9];
-            for i in 0..n {
-                let v = model.idx[(s0 + i) * L + l] as usize;
-                let r0 = rest(model, b, i, l);
-                for row in 0..3 {
-                    for col in 0..3 {
-                        d[row * 3 + col] += state.u[row][v] * r0[col];
-                    }
-                }
-            }
-            let q = [0, 1, 2, 3].map(|c| state.q[(b * 4 + c) * L + l]);
-            let r = quat_matrix(q);
-            // tr(Rᵀ F) − 3 = tr(Rᵀ D Arest⁻¹) + tr(R) − 3, and
-            // tr(R) − 3 = −4 |q_xyz|² without the cancellation.
-            let mut ev = -4.0 * (q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-            for row in 0..3 {
-                for col in 0..3 {
-                    let dm: f32 = (0..3).map(|k| d[row * 3 + k] * m[k * 3 + col]).sum();
-                    ev += r[row * 3 + col] * dm;
-                }
-            }
-            let coef = -kappa(model, bl) * ev;
-            for i in 0..n {
-                let g = mat_vec(&r, mat_vec(&m, rest(model, b, i, l)));
-                for c in 0..3 {
-                    ws.out[((s0 + i) * 3 + c) * L + l] += coef * g[c];
-                }
-            }
-        }
-    }
-    lanes
-}
-
-fn quat_matrix([w, x, y, z]: [f32; 4]) -> [f32; 9] {
-    [
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - w * z),
-        2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y),
-        2.0 * (y * z + w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    ]
-}
-
 /// Chebyshev's weight of iteration `k` for spectral radius `rho`, from
 /// the last one (`1` for the first, where it has no effect).
 fn chebyshev(k: u32, rho: f64, last: f64) -> f64 {
@@ -423,10 +187,448 @@ fn chebyshev(k: u32, rho: f64, last: f64) -> f64 {
     }
 }
 
+/// Each component of `a`, for workers to take disjoint pieces of.
+fn parts3(a: &mut [Vec<f32>; 3]) -> [Parts<'_, f32>; 3] {
+    let [x, y, z] = a;
+    [x, y, z].map(|x| Parts::new(x.as_mut_slice()))
+}
+
+/// The piece `range` of each of `a`.
+///
+/// # Safety
+///
+/// As [`Parts::part`]: no two pieces in use at once overlap.
+unsafe fn pieces3<'a>(a: &[Parts<'a, f32>; 3], range: std::ops::Range<usize>) -> [&'a mut [f32]; 3] {
+    // SAFETY: the caller's promise, for each component alike.
+    a.each_ref().map(|x| unsafe { x.part(range.clone()) })
+}
+
+/// Vertices per chunk of the sweep's reductions past the layout's tiles
+/// (the vertices made by topology change).
+const MADE_CHUNK: usize = 1024;
+
+/// The sweep's fixed chunks of vertices: first one per
+/// [`kernels::COLLISION_CHUNK`] tiles (the chunk's tiles' vertices, and
+/// any between them), then the vertices made by topology change in runs
+/// of [`MADE_CHUNK`]. Each chunk's residual, net force and moment are
+/// summed on their own, the chunks in order: what a chunk sums does not
+/// depend on which thread took it, so the sums are the same bits on any
+/// number of threads.
+#[derive(Clone, Copy)]
+struct Chunks {
+    /// Chunks of tiles.
+    tiled: usize,
+    /// The first vertex after them.
+    base: usize,
+    /// Chunks in all.
+    total: usize,
+}
+
+impl Chunks {
+    fn of(model: &Model) -> Self {
+        let tiled = kernels::collision_chunks(model);
+        let base = if tiled == 0 { 0 } else { model.static_nv };
+        Self {
+            tiled,
+            base,
+            total: tiled + (model.nv - base).div_ceil(MADE_CHUNK),
+        }
+    }
+
+    /// The first vertex of chunk `c` (`model.nv` past the last).
+    fn start(&self, model: &Model, c: usize) -> usize {
+        if c == 0 {
+            0
+        } else if c < self.tiled {
+            model.tiles[kernels::chunk_tiles(model, c).start].vertices.0 as usize
+        } else {
+            (self.base + (c - self.tiled) * MADE_CHUNK).min(model.nv)
+        }
+    }
+
+    /// Chunk `c`'s vertices and tiles.
+    fn get(&self, model: &Model, c: usize) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        let tiles = if c < self.tiled {
+            kernels::chunk_tiles(model, c)
+        } else {
+            model.tiles.len()..model.tiles.len()
+        };
+        (self.start(model, c)..self.start(model, c + 1), tiles)
+    }
+
+    /// The chunks of share `w` of `n`: those whose first vertex is in the
+    /// share's part of the vertices; consecutive and disjoint in share
+    /// order.
+    fn share(&self, model: &Model, w: usize, n: usize) -> std::ops::Range<usize> {
+        let at = |v: usize| {
+            let (mut lo, mut hi) = (0, self.total);
+            while lo < hi {
+                let mid = (lo + hi) / 2;
+                if self.start(model, mid) < v {
+                    lo = mid + 1;
+                } else {
+                    hi = mid;
+                }
+            }
+            lo
+        };
+        let end = if w + 1 == n {
+            self.total
+        } else {
+            at(share(model.nv, w + 1, n).start)
+        };
+        at(share(model.nv, w, n).start)..end
+    }
+}
+
+/// Room for the sweep's per-chunk sums (`Workspace::sweep_partial`): the
+/// most chunks a model of this capacity can have.
+pub(crate) fn sweep_chunk_capacity(model: &Model) -> usize {
+    kernels::collision_chunks(model) + model.nv_cap.div_ceil(MADE_CHUNK) + 1
+}
+
+/// Per share `w` of `n`: the batches whose slots begin in its part of the
+/// slots (as the explicit phase (a) splits them); consecutive and
+/// disjoint in share order.
+fn batch_share(model: &Model, w: usize, n: usize) -> std::ops::Range<usize> {
+    let batches = &model.batches[..];
+    let Some(last) = batches.last() else {
+        return 0..0;
+    };
+    let first = batches[0].slot0 as usize;
+    let slots = (last.slot0 + last.n) as usize - first;
+    let at = |w: usize| {
+        let s = first + share(slots, w, n).start;
+        batches.partition_point(|b| (b.slot0 as usize) < s)
+    };
+    at(w)..if w + 1 == n { batches.len() } else { at(w + 1) }
+}
+
+/// Per lane, what the step's sweeps and its Jacobi diagonal take from
+/// the rest quantities and the params: each lane's share of `D`
+/// (`ws.lane_diag`: `s_e (1 − 1/n)` plus the volume term's Gershgorin
+/// row bound `κ_e max_i |g_i| · √3 Σ_j |g_j|`), `s_e μ` for the
+/// isotropic-affine row bound (`ws.lane_aff`), `κ_e` (`ws.lane_kappa`)
+/// and which terms a lane has (`ws.lane_terms`, and per batch any,
+/// `ws.batch_terms`). Across the pool by batches. Returns the lanes with
+/// the volume term and those with the isotropic-affine term.
+fn lanes(pool: &Pool, model: &Model, ws: &mut Workspace) -> (u64, u64) {
+    let with_volume = has_volume(model);
+    let counts = [AtomicUsize::new(0), AtomicUsize::new(0)];
+    let diag = Parts::new(&mut ws.lane_diag);
+    let aff = Parts::new(&mut ws.lane_aff);
+    let kap = Parts::new(&mut ws.lane_kappa);
+    let terms = Parts::new(&mut ws.lane_terms);
+    let any = Parts::new(&mut ws.batch_terms);
+    pool.run(&|w, n| {
+        let bs = share(model.batches.len(), w, n);
+        let lanes = bs.start * L..bs.end * L;
+        // SAFETY: the shares' batch ranges are disjoint, and so their
+        // lanes.
+        let (diag, aff, kap, terms, any) = unsafe {
+            (
+                diag.part(lanes.clone()),
+                aff.part(lanes.clone()),
+                kap.part(lanes.clone()),
+                terms.part(lanes),
+                any.part(bs.clone()),
+            )
+        };
+        let (mut vols, mut affs) = (0, 0);
+        for b in bs.clone() {
+            let nb = model.batches[b].n as usize;
+            let mut all = 0u8;
+            for l in 0..L {
+                let bl = b * L + l;
+                let at = bl - bs.start * L;
+                let element = model.lane_element[bl] != u32::MAX;
+                let inverse = model.arest_inv[b * 9 * L + l] != 0.0;
+                let mut d = model.scale[bl] * (1.0 - 1.0 / nb as f32);
+                let mut t = 0u8;
+                kap[at] = 0.0;
+                if with_volume && nu(model, bl) > 0.0 && inverse {
+                    let k = kappa(model, bl);
+                    d += k * model.g_most[bl] * 3f32.sqrt() * model.g_sum[bl];
+                    if element {
+                        t |= implicit_terms::VOLUME;
+                        kap[at] = k;
+                        vols += 1;
+                    }
+                }
+                diag[at] = d;
+                aff[at] = 0.0;
+                if model.anisotropic[bl] {
+                    let mu = (0..3)
+                        .map(|d| model.arest[(b * 6 + d) * L + l])
+                        .sum::<f32>()
+                        / 3.0;
+                    aff[at] = model.scale[bl] * mu;
+                    if element {
+                        t |= implicit_terms::AFFINE;
+                        affs += 1;
+                    }
+                }
+                terms[at] = t;
+                all |= t;
+            }
+            any[b - bs.start] = all;
+        }
+        counts[0].fetch_add(vols, Relaxed);
+        counts[1].fetch_add(affs, Relaxed);
+    });
+    let [v, a] = counts.map(|c| c.into_inner() as u64);
+    (v, a)
+}
+
+/// The step's start, per vertex across the pool: the Jacobi diagonal
+/// `D_i = m_i/h² + Σ_e` of the lanes' shares ([`lanes`]) over the
+/// vertex's incidences in their order, the isotropic-affine term's row
+/// bound `s μ |g_i| Σ_j |g_j|` for an anisotropic element; and the
+/// step's start, the inertial prediction `y`, and the first iterate
+/// `u + h v` (`y` without gravity, so that a body at rest in equilibrium
+/// is a fixed point of any number of iterations: from `y` an unconverged
+/// solve settles off equilibrium, and with 5 iterations a 50 kPa column
+/// sagged 27 times too far).
+fn start(pool: &Pool, model: &Model, state: &mut State, ws: &mut Workspace) {
+    let h = model.params.timestep as f32;
+    let h2 = (model.params.timestep * model.params.timestep) as f32;
+    let g = model.params.gravity.map(|x| x as f32);
+    let (lane_diag, lane_aff) = (&ws.lane_diag, &ws.lane_aff);
+    let diag = Parts::new(&mut ws.diag);
+    let (st, pr, pv, u) = (
+        parts3(&mut ws.start),
+        parts3(&mut ws.predicted),
+        parts3(&mut ws.previous),
+        parts3(&mut state.u),
+    );
+    let v = &state.v;
+    pool.run(&|w, n| {
+        let vs = share(model.nv, w, n);
+        // SAFETY: the shares' vertex ranges are disjoint.
+        let (diag, st, pr, pv, u) = unsafe {
+            let p = |a| pieces3(a, vs.clone());
+            (diag.part(vs.clone()), p(&st), p(&pr), p(&pv), p(&u))
+        };
+        for i in vs.clone() {
+            let at = i - vs.start;
+            let mut d = model.mass[i] / h2;
+            for &o in &model.inc[model.inc_start[i] as usize..model.inc_end[i] as usize] {
+                let slot = o as usize / (3 * L);
+                let lane = o as usize % (3 * L);
+                let bl = model.slot_batch[slot] as usize * L + lane;
+                d += lane_diag[bl];
+                if model.anisotropic[bl] {
+                    d += lane_aff[bl] * model.rest_gn[slot * L + lane] * model.g_sum[bl];
+                }
+            }
+            diag[at] = d;
+            for c in 0..3 {
+                let (x, vel, free) = (u[c][at], v[c][i], model.free[i]);
+                st[c][at] = x;
+                let guess = x + free * h * vel;
+                pr[c][at] = guess + free * h * h * g[c];
+                pv[c][at] = guess;
+                u[c][at] = guess;
+            }
+        }
+    });
+}
+
+/// Phase (a) of a sweep across the pool, by batches split by slots:
+/// each share's batches' rotations and eq. 1's forces (the elastic
+/// kernel), then their isotropic-affine and volume forces
+/// (`implicit_terms`), while the batch is in cache. Returns the element
+/// lanes the elastic kernel did.
+fn elastic_terms(pool: &Pool, model: &Model, state: &mut State, ws: &mut Workspace) -> u64 {
+    let done = AtomicUsize::new(0);
+    let u = &state.u;
+    let q = Parts::new(&mut state.q);
+    let out = Parts::new(&mut ws.out);
+    let aq = Parts::new(&mut ws.affine_q);
+    let (kappa, terms, any) = (&ws.lane_kappa, &ws.lane_terms, &ws.batch_terms);
+    pool.run(&|w, n| {
+        let bs = batch_share(model, w, n);
+        if bs.is_empty() {
+            return;
+        }
+        let (qs, os) = kernels::batch_spans(model, bs.clone());
+        // SAFETY: the shares' batch ranges are consecutive and disjoint,
+        // and so are their spans: batches hold consecutive slots in batch
+        // order (`pooled::check_pieces`).
+        let (q, out, aq) = unsafe {
+            (
+                q.part(qs.clone()),
+                out.part(os.clone()),
+                aq.part(bs.start * 4 * L..bs.end * 4 * L),
+            )
+        };
+        done.fetch_add(kernels::elastic_into(model, u, q, out, bs.clone()), Relaxed);
+        for b in bs.clone() {
+            if any[b] == 0 {
+                continue;
+            }
+            let batch = model.batches[b];
+            let o = batch.slot0 as usize * 3 * L - os.start;
+            let at = (b - bs.start) * 4 * L;
+            let inp = implicit_terms::BatchIn {
+                u,
+                q: &q[at..at + 4 * L],
+                kappa: &kappa[b * L..(b + 1) * L],
+                terms: &terms[b * L..(b + 1) * L],
+            };
+            implicit_terms::add_batch(
+                model,
+                b,
+                &inp,
+                &mut aq[at..at + 4 * L],
+                &mut out[o..o + batch.n as usize * 3 * L],
+            );
+        }
+    });
+    done.into_inner() as u64
+}
+
+/// A sweep's summation and vertex update across the pool, by
+/// [`Chunks`]: each vertex's force summed over its incidences in their
+/// order (phase (c)), its residual `r_i = f_i − m_i/h² (x_i − y_i)` and
+/// its Chebyshev-weighted Jacobi move by `r_i / D_i`, and per chunk the
+/// sums of `|r|²`, `Σ r` and `Σ x × r` (x before the move); then, with
+/// `ranges`, the chunk's tiles' displacement ranges for the tool's broad
+/// phase. Returns `|r|²`, the net force, its moment about the origin and
+/// the element-vertex terms summed.
+fn sweep(
+    pool: &Pool,
+    model: &Model,
+    state: &mut State,
+    ws: &mut Workspace,
+    w: f32,
+    ranges: bool,
+) -> (f64, [f64; 3], [f64; 3], u64) {
+    let chunks = Chunks::of(model);
+    let h = model.params.timestep as f32;
+    let inv_h2 = 1.0 / (h * h);
+    let terms = AtomicUsize::new(0);
+    let (out, predicted, diag) = (&ws.out, &ws.predicted, &ws.diag);
+    let (force, previous) = (parts3(&mut ws.force), parts3(&mut ws.previous));
+    let partial = Parts::new(&mut ws.sweep_partial[..chunks.total]);
+    let State { u, v, tile_u, .. } = state;
+    let (u, v) = (parts3(u), parts3(v));
+    let tile_u = Parts::new(tile_u.as_mut_slice());
+    pool.run(&|s, n| {
+        let mut summed = 0;
+        for c in chunks.share(model, s, n) {
+            let (vs, tiles) = chunks.get(model, c);
+            // SAFETY: chunks hold disjoint vertices and tiles (tiles hold
+            // consecutive vertices in tile order: `pooled::check_pieces`),
+            // and each chunk goes to one share.
+            let (f, prev, uu, vv, tu, p) = unsafe {
+                let p = |a| pieces3(a, vs.clone());
+                (
+                    p(&force),
+                    p(&previous),
+                    p(&u),
+                    p(&v),
+                    tile_u.part(tiles.clone()),
+                    &mut partial.part(c..c + 1)[0],
+                )
+            };
+            let (mut norm2, mut net, mut moment) = (0f64, [0f64; 3], [0f64; 3]);
+            for i in vs.clone() {
+                let at = i - vs.start;
+                let x = [0, 1, 2].map(|c| (model.rest[c][i] + uu[c][at]) as f64);
+                let (sum, k) = kernels::sum_vertex(model, out, i);
+                summed += k;
+                let mut res = [0f32; 3];
+                for c in 0..3 {
+                    f[c][at] = sum[c];
+                    let x = uu[c][at];
+                    res[c] = model.free[i] * (sum[c] - model.mass[i] * inv_h2 * (x - predicted[c][i]));
+                    norm2 += (res[c] as f64) * (res[c] as f64);
+                    let jacobi = x + res[c] / diag[i];
+                    let before = prev[c][at];
+                    uu[c][at] = w * (jacobi - before) + before;
+                    prev[c][at] = x;
+                }
+                let r = res.map(|x| x as f64);
+                for c in 0..3 {
+                    net[c] += r[c];
+                }
+                moment[0] += x[1] * r[2] - x[2] * r[1];
+                moment[1] += x[2] * r[0] - x[0] * r[2];
+                moment[2] += x[0] * r[1] - x[1] * r[0];
+            }
+            *p = [
+                norm2, net[0], net[1], net[2], moment[0], moment[1], moment[2],
+            ];
+            if ranges {
+                let span = Span {
+                    base: vs.start,
+                    u: uu,
+                    v: vv,
+                };
+                kernels::tile_ranges_into(model, &span, tu, tiles);
+            }
+        }
+        terms.fetch_add(summed, Relaxed);
+    });
+    let mut sums = [0f64; 7];
+    for p in &ws.sweep_partial[..chunks.total] {
+        for k in 0..7 {
+            sums[k] += p[k];
+        }
+    }
+    (
+        sums[0],
+        [sums[1], sums[2], sums[3]],
+        [sums[4], sums[5], sums[6]],
+        terms.into_inner() as u64,
+    )
+}
+
+/// The step's end across the pool, by [`Chunks`]: each free vertex's
+/// velocity, its position change over `h` times the damping factor; then
+/// the tiles' displacement ranges.
+fn finish(pool: &Pool, model: &Model, state: &mut State, ws: &Workspace) {
+    let chunks = Chunks::of(model);
+    let inv_h = 1.0 / model.params.timestep as f32;
+    let start = &ws.start;
+    let State { u, v, tile_u, .. } = state;
+    let (u, v) = (parts3(u), parts3(v));
+    let tile_u = Parts::new(tile_u.as_mut_slice());
+    pool.run(&|s, n| {
+        for c in chunks.share(model, s, n) {
+            let (vs, tiles) = chunks.get(model, c);
+            // SAFETY: as in `sweep`.
+            let (uu, vv, tu) = unsafe {
+                let p = |a| pieces3(a, vs.clone());
+                (p(&u), p(&v), tile_u.part(tiles.clone()))
+            };
+            for c in 0..3 {
+                for i in vs.clone() {
+                    let at = i - vs.start;
+                    if model.free[i] != 0.0 {
+                        vv[c][at] = (uu[c][at] - start[c][i]) * inv_h * model.damp[i];
+                    }
+                }
+            }
+            let span = Span {
+                base: vs.start,
+                u: uu,
+                v: vv,
+            };
+            kernels::tile_ranges_into(model, &span, tu, tiles);
+        }
+    });
+}
+
 /// Phases (a) to (d) of one implicit step: `iterations` Jacobi sweeps,
-/// then the velocity; timed and counted into `r` as the explicit phases
-/// are (elastic: element lanes, volume lanes included; summation: terms;
-/// update: vertex updates). Returns the clock's last reading.
+/// then the velocity; on the workspace's pool, the same bits on any
+/// number of threads (each phase writes disjoint pieces; the sums are
+/// per vertex over its incidences, or per fixed chunk, the chunks in
+/// order). Timed and counted into `r` as the explicit phases are
+/// (elastic: element lanes, volume and isotropic-affine lanes included;
+/// summation: terms; update: vertex updates); the summation is fused
+/// with the update and timed with it. Returns the clock's last reading.
 pub(crate) fn solve(
     model: &Model,
     state: &mut State,
@@ -437,33 +639,23 @@ pub(crate) fn solve(
     r: &mut StepReport,
 ) -> u64 {
     assert!(
-        ws.diag.len() == model.nv_cap && ws.lane_diag.len() == model.batch_cap * L,
+        ws.diag.len() == model.nv_cap
+            && ws.lane_diag.len() == model.batch_cap * L
+            && ws.lane_aff.len() == model.batch_cap * L
+            && ws.lane_kappa.len() == model.batch_cap * L
+            && ws.lane_terms.len() == model.batch_cap * L
+            && ws.batch_terms.len() == model.batch_cap
+            && ws.sweep_partial.len() >= Chunks::of(model).total,
         "the workspace was not made for this model (Workspace::new)"
     );
+    pooled::check_pieces(model);
+    let pool = ws.pool.clone();
     let n = model.nv;
-    let h = model.params.timestep as f32;
-    let inv_h2 = 1.0 / (h * h);
-    let g = model.params.gravity.map(|x| x as f32);
     let t0 = clock.now_ns();
-    diagonal(model, ws);
-    // The step's start, the inertial prediction `y`, and the first
-    // iterate `u + h v`: `y` without gravity, so that a body at rest in
-    // equilibrium is a fixed point of any number of iterations (from `y`
-    // an unconverged solve settles off equilibrium: with 5 iterations a
-    // 50 kPa column sagged 27 times too far).
-    for c in 0..3 {
-        for i in 0..n {
-            let (u, v, free) = (state.u[c][i], state.v[c][i], model.free[i]);
-            ws.start[c][i] = u;
-            let guess = u + free * h * v;
-            ws.predicted[c][i] = guess + free * h * h * g[c];
-            ws.previous[c][i] = guess;
-            state.u[c][i] = guess;
-        }
-    }
+    let (volume_lanes, affine_lanes) = lanes(&pool, model, ws);
+    start(&pool, model, state, ws);
     r.ns.update += clock.now_ns() - t0;
     r.work.update += n as u64;
-    let with_volume = has_volume(model);
     let mut omega = 1.0;
     let mut residual = super::Residual {
         iterations,
@@ -471,47 +663,16 @@ pub(crate) fn solve(
     };
     for k in 0..iterations.max(1) {
         let t0 = clock.now_ns();
-        r.work.elastic += kernels::elastic_batches(model, state, ws, 0..model.batches.len()) as u64;
-        r.work.elastic += isotropic_affine(model, state, ws) as u64;
-        if with_volume {
-            r.work.elastic += volume(model, state, ws) as u64;
-        }
+        r.work.elastic += elastic_terms(&pool, model, state, ws) + affine_lanes + volume_lanes;
         let t1 = clock.now_ns();
-        r.work.summation += kernels::summation_vertices(model, ws, 0..n) as u64;
-        let t2 = clock.now_ns();
         omega = chebyshev(k, rho, omega);
-        let w = omega as f32;
-        let mut norm2 = 0f64;
-        let (mut net, mut moment) = ([0f64; 3], [0f64; 3]);
-        for i in 0..n {
-            let x = state.position(model, i).map(|x| x as f64);
-            let mut res = [0f32; 3];
-            for c in 0..3 {
-                let x = state.u[c][i];
-                res[c] = model.free[i]
-                    * (ws.force[c][i] - model.mass[i] * inv_h2 * (x - ws.predicted[c][i]));
-                norm2 += (res[c] as f64) * (res[c] as f64);
-                let jacobi = x + res[c] / ws.diag[i];
-                let prev = ws.previous[c][i];
-                state.u[c][i] = w * (jacobi - prev) + prev;
-                ws.previous[c][i] = x;
-            }
-            if tool.is_some() {
-                let f = res.map(|x| x as f64);
-                for c in 0..3 {
-                    net[c] += f[c];
-                }
-                moment[0] += x[1] * f[2] - x[2] * f[1];
-                moment[1] += x[2] * f[0] - x[0] * f[2];
-                moment[2] += x[0] * f[1] - x[1] * f[0];
-            }
-        }
+        let (norm2, net, moment, terms) = sweep(&pool, model, state, ws, omega as f32, tool.is_some());
+        r.work.summation += terms;
         // The tool as a constraint inside the iterations: vertices it
         // holds are kept on its surface, and what they cannot balance is
         // its reaction.
         if let Some(tool) = tool {
-            kernels::tile_ranges(model, state);
-            kernels::collision_checked(model, state, tool);
+            let _ = pooled::collision(&pool, model, state, ws, tool);
             let p = tool.position.map(|x| x as f64);
             r.feedback.force = net;
             r.feedback.torque = [
@@ -527,20 +688,11 @@ pub(crate) fn solve(
         residual.last = norm;
         let t3 = clock.now_ns();
         r.ns.elastic += t1 - t0;
-        r.ns.summation += t2 - t1;
-        r.ns.update += t3 - t2;
+        r.ns.update += t3 - t1;
         r.work.update += n as u64;
     }
     let t0 = clock.now_ns();
-    let inv_h = 1.0 / h;
-    for c in 0..3 {
-        for i in 0..n {
-            if model.free[i] != 0.0 {
-                state.v[c][i] = (state.u[c][i] - ws.start[c][i]) * inv_h * model.damp[i];
-            }
-        }
-    }
-    kernels::tile_ranges(model, state);
+    finish(&pool, model, state, ws);
     let t1 = clock.now_ns();
     r.ns.update += t1 - t0;
     r.residual = residual;

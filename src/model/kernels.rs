@@ -1096,16 +1096,9 @@ fn update_body<const FMA: bool>(
     }
 }
 
-/// Per tile, the range of each displacement component: the broad phase
-/// looks for a tile's vertices where the tool is, shifted back by how far
-/// they moved.
-pub(crate) fn tile_ranges(model: &Model, state: &mut State) {
-    let tiles = model.tiles.len();
-    let (span, tile_u) = Span::all(state);
-    tile_ranges_into(model, &span, tile_u, 0..tiles);
-}
-
-/// [`tile_ranges`] for tiles `tiles`, whose vertices `span` holds, into
+/// Per tile of `tiles`, the range of each displacement component (the
+/// broad phase looks for a tile's vertices where the tool is, shifted
+/// back by how far they moved), from the vertices `span` holds, into
 /// `tile_u`, the piece of `State::tile_u` that begins at `tiles.start`.
 pub(crate) fn tile_ranges_into(
     model: &Model,

@@ -37,6 +37,7 @@ mod build;
 mod edit;
 mod grasp;
 mod implicit;
+mod implicit_terms;
 mod kernels;
 mod material;
 mod params;
@@ -172,6 +173,16 @@ pub struct Model {
     /// with hanging vertices on some faces only, or a partial block), so
     /// the implicit mode's isotropic-affine term applies to it.
     pub(crate) anisotropic: Vec<bool>,
+    /// Per slot, component and lane: `g_i = Arest⁻¹ R0_i`, 1/m, and per
+    /// slot and lane its length `|g_i|` (zero for an element flat at
+    /// rest, and for lanes of no element); per batch and lane the largest
+    /// `|g_i|` of the element and their sum. Rest quantities, kept by
+    /// [`implicit::refresh_lane`] with `arest_inv`: the implicit mode's
+    /// volume term and Jacobi diagonal read them.
+    pub(crate) rest_g: Vec<f32>,
+    pub(crate) rest_gn: Vec<f32>,
+    pub(crate) g_most: Vec<f32>,
+    pub(crate) g_sum: Vec<f32>,
     /// Per batch and lane: size-scaled stiffness `k_e`, N/m.
     pub(crate) stiffness: Vec<f32>,
     /// Per batch and lane: the material's Poisson ratio ν (0 for
@@ -228,6 +239,19 @@ pub struct Workspace {
     /// N/m; per batch and lane, an element's share of it.
     pub(crate) diag: Vec<f32>,
     pub(crate) lane_diag: Vec<f32>,
+    /// [`Mode::Implicit`] only, per batch and lane, from the params and
+    /// the rest quantities at the step's start: `s_e μ` of an anisotropic
+    /// element (its isotropic-affine row bound's factor), N/m; the volume
+    /// stiffness `κ_e` of a lane with the volume term, N·m; which of the
+    /// two terms the lane has (`implicit_terms::VOLUME`, `AFFINE`); per
+    /// batch, those of any of its lanes.
+    pub(crate) lane_aff: Vec<f32>,
+    pub(crate) lane_kappa: Vec<f32>,
+    pub(crate) lane_terms: Vec<u8>,
+    pub(crate) batch_terms: Vec<u8>,
+    /// [`Mode::Implicit`] only, per fixed chunk of vertices: a sweep's
+    /// `|r|²`, net force and moment over the chunk, summed in chunk order.
+    pub(crate) sweep_partial: Vec<[f64; 7]>,
     /// [`Mode::Implicit`] only, per batch, component (w x y z) and lane:
     /// the rotation of an anisotropic element's least-squares deformation
     /// gradient `F = A Arest⁻¹` (the isotropic-affine term's), warm start
@@ -501,6 +525,11 @@ impl Workspace {
             previous: per_vertex(),
             diag: vec![0.0; model.nv_cap],
             lane_diag: vec![0.0; model.batch_cap * LANES],
+            lane_aff: vec![0.0; model.batch_cap * LANES],
+            lane_kappa: vec![0.0; model.batch_cap * LANES],
+            lane_terms: vec![0; model.batch_cap * LANES],
+            batch_terms: vec![0; model.batch_cap],
+            sweep_partial: vec![[0.0; 7]; implicit::sweep_chunk_capacity(model)],
             affine_q: {
                 let mut q = vec![0f32; model.batch_cap * 4 * LANES];
                 for b in 0..model.batch_cap {
