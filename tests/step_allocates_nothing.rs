@@ -151,6 +151,49 @@ fn an_implicit_step_allocates_nothing() {
     assert_eq!(n, Counts::NONE, "in 50 steps");
 }
 
+/// The implicit mode's sweeps on a pool of 2 threads (the pool made
+/// before counting), with the volume term and the tool: nothing
+/// allocates on the caller or on the helper.
+#[test]
+fn an_implicit_step_on_a_pool_allocates_nothing_on_any_thread() {
+    let (m, mut s, mut ws, tool) = pressed_cube(|p| model::Params {
+        mode: model::Mode::Implicit {
+            iterations: 4,
+            rho: 0.9,
+        },
+        poisson: Some(0.45),
+        ..p
+    });
+    let pool = std::sync::Arc::new(model::Pool::new(2));
+    assert_eq!(pool.threads(), 2);
+    ws.set_pool(pool.clone());
+    let mut clock = WallClock::default();
+    counting::assert_the_counter_counts();
+    let (mut contacts, mut iterations) = (0, 0);
+    let all = std::sync::Mutex::new(Vec::with_capacity(2));
+    on_every_thread(&pool, &|| counting::start());
+    for k in 0..30 {
+        if k == 15 {
+            // Long enough for the helper to park: the next phase wakes it.
+            std::thread::sleep(model::SPIN * 3);
+        }
+        let r = model::step(&m, &mut s, &mut ws, Some(&tool), &mut clock);
+        contacts += r.feedback.contacts;
+        iterations += r.residual.iterations;
+    }
+    on_every_thread(&pool, &|| {
+        let n = counting::stop();
+        all.lock().unwrap().push(n);
+    });
+    let all = all.into_inner().unwrap();
+    assert_eq!(all.len(), 2);
+    assert!(contacts > 0, "the tool touched the tissue");
+    assert_eq!(iterations, 30 * 4, "the implicit mode ran");
+    for (w, n) in all.into_iter().enumerate() {
+        assert_eq!(n, Counts::NONE, "thread {w}, in 30 implicit steps");
+    }
+}
+
 #[test]
 fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
     use grm::cut::ToolMode;
