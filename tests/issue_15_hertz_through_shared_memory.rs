@@ -248,16 +248,11 @@ fn press(test: &str, mode: &str) -> Pressed {
     out
 }
 
-/// About a minute in a release build (801 ticks of 10 sweeps; the volume
-/// term and the isotropic affine part are scalar Rust); in a test build
-/// minutes (337 s at `opt-level = 1`, 130 s with grm at 2, on the
-/// reference VM at load 4–5), so it is left out there: run it with
-/// `cargo test --release -p grm --test issue_15_hertz_through_shared_memory`.
+/// About half a minute in a release build (801 ticks of 10 sweeps: 29 s
+/// at load 5.6) and about a minute in a test build (57 s at load 5.4;
+/// 337 s before the volume and isotropic-affine terms were lane-wide
+/// kernels and the sweeps ran on the pool, when it was left out there).
 #[test]
-#[cfg_attr(
-    debug_assertions,
-    ignore = "minutes in a test build; run with cargo test --release"
-)]
 fn a_tracker_pressing_a_ball_into_liver_through_shared_memory_reads_hertz_within_25_percent() {
     // The geometry the issue asks for.
     let a = (R * D).sqrt();

@@ -198,7 +198,10 @@ fn parts3(a: &mut [Vec<f32>; 3]) -> [Parts<'_, f32>; 3] {
 /// # Safety
 ///
 /// As [`Parts::part`]: no two pieces in use at once overlap.
-unsafe fn pieces3<'a>(a: &[Parts<'a, f32>; 3], range: std::ops::Range<usize>) -> [&'a mut [f32]; 3] {
+unsafe fn pieces3<'a>(
+    a: &[Parts<'a, f32>; 3],
+    range: std::ops::Range<usize>,
+) -> [&'a mut [f32]; 3] {
     // SAFETY: the caller's promise, for each component alike.
     a.each_ref().map(|x| unsafe { x.part(range.clone()) })
 }
@@ -542,7 +545,8 @@ fn sweep(
                 for c in 0..3 {
                     f[c][at] = sum[c];
                     let x = uu[c][at];
-                    res[c] = model.free[i] * (sum[c] - model.mass[i] * inv_h2 * (x - predicted[c][i]));
+                    res[c] =
+                        model.free[i] * (sum[c] - model.mass[i] * inv_h2 * (x - predicted[c][i]));
                     norm2 += (res[c] as f64) * (res[c] as f64);
                     let jacobi = x + res[c] / diag[i];
                     let before = prev[c][at];
@@ -666,7 +670,8 @@ pub(crate) fn solve(
         r.work.elastic += elastic_terms(&pool, model, state, ws) + affine_lanes + volume_lanes;
         let t1 = clock.now_ns();
         omega = chebyshev(k, rho, omega);
-        let (norm2, net, moment, terms) = sweep(&pool, model, state, ws, omega as f32, tool.is_some());
+        let (norm2, net, moment, terms) =
+            sweep(&pool, model, state, ws, omega as f32, tool.is_some());
         r.work.summation += terms;
         // The tool as a constraint inside the iterations: vertices it
         // holds are kept on its surface, and what they cannot balance is

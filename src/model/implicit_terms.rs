@@ -69,7 +69,6 @@ fn sum3(a: f32, b: f32, c: f32) -> f32 {
     [a, b, c].into_iter().sum()
 }
 
-
 #[inline(always)]
 fn add_batch_body(model: &Model, b: usize, inp: &BatchIn, aq: &mut [f32], out: &mut [f32]) {
     let batch = model.batches[b];
@@ -99,7 +98,9 @@ fn add_batch_body(model: &Model, b: usize, inp: &BatchIn, aq: &mut [f32], out: &
     // D = Σ u R0ᵀ (the volume term's) and A = M + Σ u R0ᵀ (the affine
     // part's), summed apart as each term did alone.
     let mut d = [[0f32; L]; 9];
-    let mut a: [V; 9] = [ar[0], ar[3], ar[4], ar[3], ar[1], ar[5], ar[4], ar[5], ar[2]];
+    let mut a: [V; 9] = [
+        ar[0], ar[3], ar[4], ar[3], ar[1], ar[5], ar[4], ar[5], ar[2],
+    ];
     for i in 0..n {
         let slot = s0 + i;
         let r0 = rest(i);
