@@ -19,7 +19,18 @@
 //! The residual of a step is `|r|₂ = |∇Φ|₂` over the free vertices, N, at
 //! the first and the last iterate evaluated ([`Residual`]).
 //!
-//! Allocates nothing: every buffer is in the [`Workspace`].
+//! Every part of a step runs on the workspace's [`Pool`] (one thread by
+//! default): phase (a) with the volume and isotropic-affine terms
+//! (`implicit_terms`) by batches, the summation and the Jacobi update by
+//! fixed chunks of vertices ([`Chunks`]), each chunk's residual, net force
+//! and moment summed on its own and the chunks in order, then the tool
+//! (phase (e), `pooled::collision`). What a share computes depends on its
+//! index only, so the state, the feedback and the residual are the same
+//! bits on any number of threads (`tests/threads_same_hash.rs`).
+//!
+//! Allocates nothing: every buffer is in the [`Workspace`] or the
+//! [`Model`] (the rest quantities the terms read: `Arest⁻¹`,
+//! `g_i = Arest⁻¹ R0_i`, kept by [`refresh_lane`]).
 
 // Index loops over parallel arrays (lanes, components) read clearer
 // than zipped iterators in these numeric loops.
