@@ -42,7 +42,7 @@ fn the_scalpel_run_ends_in_the_same_state_on_1_2_and_3_threads() {
 
 /// The implicit mode's sweeps run on the pool too: a block of GRM
 /// elements (coarse ones with the isotropic-affine term among them; nine
-/// tiles of 16 voxels, so two of the sweep's fixed chunks), the
+/// tiles of 16 voxels, so nine of the sweep's fixed chunks), the
 /// volume term on (ν 0.45), pressed by a ball going down, for `steps`
 /// steps on `threads`. Its state hash, and each step's feedback and
 /// residual as bits.

@@ -221,16 +221,15 @@ unsafe fn pieces3<'a>(
 /// (the vertices made by topology change).
 const MADE_CHUNK: usize = 1024;
 
-/// The sweep's fixed chunks of vertices: first one per
-/// [`kernels::COLLISION_CHUNK`] tiles (the chunk's tiles' vertices, and
-/// any between them), then the vertices made by topology change in runs
-/// of [`MADE_CHUNK`]. Each chunk's residual, net force and moment are
+/// The sweep's fixed chunks of vertices: first one per tile (the tile's
+/// vertices, and any between it and the next), then the vertices made by
+/// topology change in runs of [`MADE_CHUNK`]. Each chunk's residual, net force and moment are
 /// summed on their own, the chunks in order: what a chunk sums does not
 /// depend on which thread took it, so the sums are the same bits on any
 /// number of threads.
 #[derive(Clone, Copy)]
 struct Chunks {
-    /// Chunks of tiles.
+    /// Chunks of tiles: one per tile.
     tiled: usize,
     /// The first vertex after them.
     base: usize,
@@ -240,7 +239,7 @@ struct Chunks {
 
 impl Chunks {
     fn of(model: &Model) -> Self {
-        let tiled = kernels::collision_chunks(model);
+        let tiled = model.tiles.len();
         let base = if tiled == 0 { 0 } else { model.static_nv };
         Self {
             tiled,
@@ -254,7 +253,7 @@ impl Chunks {
         if c == 0 {
             0
         } else if c < self.tiled {
-            model.tiles[kernels::chunk_tiles(model, c).start].vertices.0 as usize
+            model.tiles[c].vertices.0 as usize
         } else {
             (self.base + (c - self.tiled) * MADE_CHUNK).min(model.nv)
         }
@@ -263,7 +262,7 @@ impl Chunks {
     /// Chunk `c`'s vertices and tiles.
     fn get(&self, model: &Model, c: usize) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
         let tiles = if c < self.tiled {
-            kernels::chunk_tiles(model, c)
+            c..c + 1
         } else {
             model.tiles.len()..model.tiles.len()
         };
@@ -298,7 +297,7 @@ impl Chunks {
 /// Room for the sweep's per-chunk sums (`Workspace::sweep_partial`): the
 /// most chunks a model of this capacity can have.
 pub(crate) fn sweep_chunk_capacity(model: &Model) -> usize {
-    kernels::collision_chunks(model) + model.nv_cap.div_ceil(MADE_CHUNK) + 1
+    model.tiles.len() + model.nv_cap.div_ceil(MADE_CHUNK) + 1
 }
 
 /// Per share `w` of `n`: the batches whose slots begin in its part of the
