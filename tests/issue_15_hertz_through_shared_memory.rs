@@ -248,10 +248,10 @@ fn press(test: &str, mode: &str) -> Pressed {
     out
 }
 
-/// About half a minute in a release build (801 ticks of 10 sweeps: 29 s
-/// at load 5.6) and about a minute in a test build (57 s at load 5.4;
-/// 337 s before the volume and isotropic-affine terms were lane-wide
-/// kernels and the sweeps ran on the pool, when it was left out there).
+/// 11 s in a release build (801 ticks of 10 sweeps, load 2.3) and 29 s
+/// in a test build (load 2.9; 57 s at load 5.4); 337 s there before the
+/// volume and isotropic-affine terms were lane-wide kernels and the
+/// sweeps ran on the pool, when it was left out of the test build.
 #[test]
 fn a_tracker_pressing_a_ball_into_liver_through_shared_memory_reads_hertz_within_25_percent() {
     // The geometry the issue asks for.

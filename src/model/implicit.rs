@@ -223,10 +223,12 @@ const MADE_CHUNK: usize = 1024;
 
 /// The sweep's fixed chunks of vertices: first one per tile (the tile's
 /// vertices, and any between it and the next), then the vertices made by
-/// topology change in runs of [`MADE_CHUNK`]. Each chunk's residual, net force and moment are
-/// summed on their own, the chunks in order: what a chunk sums does not
-/// depend on which thread took it, so the sums are the same bits on any
-/// number of threads.
+/// topology change in runs of [`MADE_CHUNK`]. Each chunk's residual, net
+/// force and moment are summed on their own, the chunks in order: what a
+/// chunk sums does not depend on which thread took it, so the sums are
+/// the same bits on any number of threads. (Eight tiles to a chunk, as
+/// phase (e)'s feedback has, left cube-32's eight tiles one chunk, on one
+/// thread.)
 #[derive(Clone, Copy)]
 struct Chunks {
     /// Chunks of tiles: one per tile.
