@@ -436,7 +436,10 @@ fn start(pool: &Pool, model: &Model, state: &mut State, ws: &mut Workspace) {
                     d += lane_aff[bl] * model.rest_gn[slot * L + lane] * model.g_sum[bl];
                 }
             }
-            diag[at] = d;
+            // A vertex that lost its every element to a cut has no mass
+            // and no element (it is not free, its force is 0): a positive
+            // diagonal keeps its sweep at 0 / D = 0, not 0 / 0.
+            diag[at] = d.max(f32::MIN_POSITIVE);
             for c in 0..3 {
                 let (x, vel, free) = (u[c][at], v[c][i], model.free[i]);
                 st[c][at] = x;
