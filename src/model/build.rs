@@ -267,7 +267,6 @@ impl Model {
             is_open: vec![false; batch_cap],
             deferred: FixedVec::with_capacity(nv_cap),
             is_deferred: vec![false; vn],
-            tile_deferred: vec![0; tiles.len()],
             elements: ne,
             rest: [vec![0.0; vn], vec![0.0; vn], vec![0.0; vn]],
             mass: vec![0.0; vn],

@@ -161,10 +161,6 @@ impl Model {
                 .try_push(v as u32)
                 .map_err(|_| Full::Vertices)?;
             self.is_deferred[v] = true;
-            if v < self.static_nv {
-                let t = self.tiles.partition_point(|t| (t.vertices.1 as usize) <= v);
-                self.tile_deferred[t] += 1;
-            }
         }
         Ok(())
     }

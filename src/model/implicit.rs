@@ -460,7 +460,6 @@ fn start(pool: &Pool, model: &Model, state: &mut State, ws: &mut Workspace) {
 fn elastic_terms(pool: &Pool, model: &Model, state: &mut State, ws: &mut Workspace) -> u64 {
     let done = AtomicUsize::new(0);
     let u = &state.u;
-    let du = kernels::Displacements::of(u);
     let q = Parts::new(&mut state.q);
     let out = Parts::new(&mut ws.out);
     let aq = Parts::new(&mut ws.affine_q);
@@ -482,7 +481,7 @@ fn elastic_terms(pool: &Pool, model: &Model, state: &mut State, ws: &mut Workspa
             )
         };
         done.fetch_add(
-            kernels::elastic_into(model, du, q, out, bs.clone()),
+            kernels::elastic_into(model, u, q, out, bs.clone()),
             Relaxed,
         );
         for b in bs.clone() {

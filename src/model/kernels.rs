@@ -169,66 +169,7 @@ pub(crate) fn elastic_batches(
     range: std::ops::Range<usize>,
 ) -> usize {
     let (qs, os) = batch_spans(model, range.clone());
-    let u = Displacements::of(&state.u);
-    elastic_into(model, u, &mut state.q[qs], &mut ws.out[os], range)
-}
-
-/// The displacements phase (a) gathers from: each component's array of
-/// `len` values (the vertices and the dummy), read through pointers so
-/// that the fused pass on a pool ([`super::pooled`]) may update, while
-/// other workers gather, the vertices that no element still to run
-/// reads (their last batch done).
-#[derive(Clone, Copy)]
-pub(crate) struct Displacements<'a> {
-    ptr: [*const f32; 3],
-    len: usize,
-    _arrays: std::marker::PhantomData<&'a [f32]>,
-}
-
-// SAFETY: a `Displacements` only reads; its makers promise that nothing
-// writes an index while a reader reads it (`from_raw`), or borrow the
-// arrays shared (`of`).
-unsafe impl Sync for Displacements<'_> {}
-unsafe impl Send for Displacements<'_> {}
-
-impl<'a> Displacements<'a> {
-    /// A state's displacements, borrowed for the reads.
-    pub(crate) fn of(u: &'a [Vec<f32>; 3]) -> Self {
-        let len = u[0].len();
-        assert!(u.iter().all(|c| c.len() == len));
-        Self {
-            ptr: [0, 1, 2].map(|c| u[c].as_ptr()),
-            len,
-            _arrays: std::marker::PhantomData,
-        }
-    }
-
-    /// The arrays at `ptr`, each `len` long.
-    ///
-    /// # Safety
-    ///
-    /// Each pointer is valid for reads of `len` values for `'a`, and no
-    /// index a kernel gathers is written while it reads it.
-    pub(crate) unsafe fn from_raw(ptr: [*const f32; 3], len: usize) -> Self {
-        Self {
-            ptr,
-            len,
-            _arrays: std::marker::PhantomData,
-        }
-    }
-
-    /// Component `c` of vertex `k`.
-    ///
-    /// # Safety
-    ///
-    /// `k < len`.
-    #[inline(always)]
-    unsafe fn get(self, c: usize, k: usize) -> f32 {
-        debug_assert!(k < self.len);
-        // SAFETY: `k < len` (the caller's promise) and the pointer is valid
-        // for `len` reads (the maker's).
-        unsafe { *self.ptr[c].add(k) }
-    }
+    elastic_into(model, &state.u, &mut state.q[qs], &mut ws.out[os], range)
 }
 
 /// Where in `State::q` and in `Workspace::out` the batches `range` write:
@@ -257,7 +198,7 @@ pub(crate) fn batch_spans(
 /// When a batch's rotation or slots are not inside `q` or `out`.
 pub(crate) fn elastic_into(
     model: &Model,
-    u: Displacements,
+    u: &[Vec<f32>; 3],
     q: &mut [f32],
     out: &mut [f32],
     range: std::ops::Range<usize>,
@@ -324,7 +265,7 @@ macro_rules! elastic_x86 {
         #[target_feature(enable = $features)]
         fn $name(
             model: &Model,
-            u: Displacements,
+            u: &[Vec<f32>; 3],
             q_all: &mut [f32],
             out_all: &mut [f32],
             at: Pieces,
@@ -333,7 +274,7 @@ macro_rules! elastic_x86 {
             use std::arch::x86_64::*;
 
             let iters = model.params.rotation_iterations;
-            let [ux, uy, uz] = u.ptr;
+            let (ux, uy, uz) = (u[0].as_ptr(), u[1].as_ptr(), u[2].as_ptr());
             let zero = _mm256_setzero_ps();
             let h = _mm256_set1_ps(model.voxel_size as f32);
             // One per batch of a pair. Written for vertex `i` of a batch
@@ -623,13 +564,14 @@ elastic_x86!(elastic_avx512vl, "avx2,fma,avx512f,avx512vl");
 #[inline(always)]
 fn elastic_body<const FMA: bool>(
     model: &Model,
-    u: Displacements,
+    u: &[Vec<f32>; 3],
     q_all: &mut [f32],
     out_all: &mut [f32],
     at: Pieces,
     range: std::ops::Range<usize>,
 ) -> usize {
     let iters = model.params.rotation_iterations;
+    let [ux, uy, uz] = u;
     let h = model.voxel_size as f32;
     let count = range.len();
     for b in range {
@@ -659,7 +601,7 @@ fn elastic_body<const FMA: bool>(
         let mut sum = [[0f32; L]; 3];
         let mut a = [[0f32; L]; 9];
         for i in 0..n {
-            let g = gather(&idx[i * L..(i + 1) * L], u);
+            let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
             let r = &rest(i);
             for c in 0..3 {
                 for l in 0..L {
@@ -698,7 +640,7 @@ fn elastic_body<const FMA: bool>(
         let mean = sum.map(|s| s.map(|x| x * inv_n));
         let mut net = [[0f32; L]; 3];
         for i in 0..n {
-            let g = gather(&idx[i * L..(i + 1) * L], u);
+            let g = gather(&idx[i * L..(i + 1) * L], ux, uy, uz);
             let r = &rest(i);
             let o = &mut out[i * 3 * L..(i + 1) * 3 * L];
             for row in 0..3 {
@@ -726,17 +668,18 @@ fn elastic_body<const FMA: bool>(
 }
 
 #[inline(always)]
-fn gather(idx: &[u32], u: Displacements) -> [Lanes; 3] {
+fn gather(idx: &[u32], ux: &[f32], uy: &[f32], uz: &[f32]) -> [Lanes; 3] {
     let mut g = [[0f32; L]; 3];
     for l in 0..L {
         let k = idx[l] as usize;
+        debug_assert!(k < ux.len() && k < uy.len() && k < uz.len());
         // SAFETY: every index in `Model::idx` is below the vertex count
         // plus one (the dummy), the length of each displacement array;
         // `Model::new` writes only such indices.
         unsafe {
-            g[0][l] = u.get(0, k);
-            g[1][l] = u.get(1, k);
-            g[2][l] = u.get(2, k);
+            g[0][l] = *ux.get_unchecked(k);
+            g[1][l] = *uy.get_unchecked(k);
+            g[2][l] = *uz.get_unchecked(k);
         }
     }
     g
@@ -975,245 +918,8 @@ pub fn update(model: &Model, state: &mut State, ws: &Workspace) -> usize {
 pub(crate) fn update_checked(model: &Model, state: &mut State, ws: &Workspace) -> usize {
     let tiles = model.tiles.len();
     let (mut span, tile_u) = Span::all(state);
-    let force = ws.force.each_ref().map(|f| f.as_slice());
-    update_tiles(model, &mut span, force, 0..model.nv, tile_u, 0..tiles);
+    update_tiles(model, &mut span, &ws.force, 0..model.nv, tile_u, 0..tiles);
     model.nv
-}
-
-/// Phase (d) for the vertices `range` of `span`, from `force`, the
-/// pieces of `Workspace::force` that begin at `span.base`: what
-/// [`update_tiles`] does to them, bit for bit.
-pub(crate) fn update_vertices(
-    model: &Model,
-    span: &mut Span,
-    force: [&[f32]; 3],
-    range: std::ops::Range<usize>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if kernel() != Kernel::Portable {
-        // SAFETY: a kernel other than the portable one is chosen only where
-        // the processor has AVX2 and FMA (`Kernel::available`).
-        return unsafe { update_vertices_avx2(model, span, force, range) };
-    }
-    update_body::<false>(model, span, force, range);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn update_vertices_avx2(
-    model: &Model,
-    span: &mut Span,
-    force: [&[f32]; 3],
-    range: std::ops::Range<usize>,
-) {
-    update_body::<true>(model, span, force, range);
-}
-
-/// Phase (d) for the vertices `range` of `span` (from `force`, as
-/// [`update_vertices`]), returning their displacements' ranges: what
-/// [`update_tiles`] gives for a tile of exactly these vertices, bit for
-/// bit.
-pub(crate) fn update_ranged(
-    model: &Model,
-    span: &mut Span,
-    force: [&[f32]; 3],
-    range: std::ops::Range<usize>,
-) -> [[f32; 3]; 2] {
-    #[cfg(target_arch = "x86_64")]
-    if kernel() != Kernel::Portable {
-        // SAFETY: as in `update_vertices`.
-        return unsafe { update_ranged_avx2(model, span, force, range) };
-    }
-    update_body::<false>(model, span, force, range.clone());
-    let local = range.start - span.base..range.end - span.base;
-    let mut out = [[0f32; 3]; 2];
-    for c in 0..3 {
-        (out[0][c], out[1][c]) = min_max(&span.u[c][local.clone()]);
-    }
-    out
-}
-
-/// Phase (d) for tile `t`'s vertices right after their summation (fused
-/// into the tile pass), from `force` (as [`update_vertices`]): every
-/// vertex but those `late` names, whose forces are summed again later
-/// (a deferred one) and which are updated then. With none late
-/// (`any_late` false) it returns the tile's displacement ranges, as
-/// [`update_tiles`] gives them; otherwise `None`, and the ranges are
-/// taken ([`tile_ranges_into`]) once the late vertices are updated.
-/// Returns the vertices updated too.
-pub(crate) fn update_tile(
-    model: &Model,
-    span: &mut Span,
-    force: [&[f32]; 3],
-    t: usize,
-    any_late: bool,
-    late: impl FnMut(usize) -> bool,
-) -> (Option<[[f32; 3]; 2]>, usize) {
-    let (v0, v1) = (
-        model.tiles[t].vertices.0 as usize,
-        model.tiles[t].vertices.1 as usize,
-    );
-    if !any_late {
-        return (Some(update_ranged(model, span, force, v0..v1)), v1 - v0);
-    }
-    let local = v0 - span.base..v1 - span.base;
-    assert!(local.end <= span.u[0].len() && force.iter().all(|f| f.len() >= local.end));
-    let raw = RawState {
-        base: span.base,
-        u: span.u.each_mut().map(|x| x.as_mut_ptr()),
-        v: span.v.each_mut().map(|x| x.as_mut_ptr()),
-    };
-    let force = force.map(|f| &f[local.start..]);
-    // SAFETY: the span holds vertices `v0..v1` (checked), borrowed
-    // mutably here, and `force` from `v0` on.
-    let done = unsafe { update_except(model, raw, force, v0..v1, late) };
-    (None, done)
-}
-
-/// A state's displacements and velocities from vertex `base` on, through
-/// pointers, for [`update_except`].
-#[derive(Clone, Copy)]
-pub(crate) struct RawState {
-    pub base: usize,
-    pub u: [*mut f32; 3],
-    pub v: [*mut f32; 3],
-}
-
-/// Phase (d) for the vertices `range` but those `late` names (asked in
-/// vertex order, once each), from `force`, the pieces of
-/// `Workspace::force` that begin at `range.start`: each updated vertex
-/// as [`update_vertices`] updates it, bit for bit; a late vertex's `u`
-/// and `v` are read but not written. Eight vertices to a register, the
-/// late ones' lanes masked out of the stores. Returns the vertices
-/// updated.
-///
-/// # Safety
-///
-/// `state`'s pointers are valid for reads and writes of the vertices
-/// `range`; no other thread writes any of them meanwhile, nor reads one
-/// that is not late.
-pub(crate) unsafe fn update_except(
-    model: &Model,
-    state: RawState,
-    force: [&[f32]; 3],
-    range: std::ops::Range<usize>,
-    mut late: impl FnMut(usize) -> bool,
-) -> usize {
-    assert!(force.iter().all(|f| f.len() >= range.len()) && range.start >= state.base);
-    #[cfg(target_arch = "x86_64")]
-    if kernel() != Kernel::Portable {
-        // SAFETY: a kernel other than the portable one is chosen only where
-        // the processor has AVX2 and FMA (`Kernel::available`); the rest
-        // is the caller's promise.
-        return unsafe { update_except_avx2(model, state, force, range, late) };
-    }
-    let mut done = 0;
-    for i in range.clone() {
-        if !late(i) {
-            // SAFETY: the caller's promise.
-            unsafe { update_one::<false>(model, state, force, i - range.start, i) };
-            done += 1;
-        }
-    }
-    done
-}
-
-/// [`update_body`] for vertex `i`, whose force is at `k` in `force`.
-///
-/// # Safety
-///
-/// As [`update_except`], for vertex `i`.
-#[inline(always)]
-unsafe fn update_one<const FMA: bool>(
-    model: &Model,
-    state: RawState,
-    force: [&[f32]; 3],
-    k: usize,
-    i: usize,
-) {
-    let dt = model.params.timestep as f32;
-    let g = model.params.gravity.map(|x| x as f32);
-    let (im, free, damp) = (model.inv_mass[i], model.free[i], model.damp[i]);
-    let j = i - state.base;
-    for c in 0..3 {
-        // SAFETY: the caller's promise.
-        unsafe {
-            let (u, v) = (state.u[c].add(j), state.v[c].add(j));
-            let acc = madd::<FMA>(force[c][k], im, g[c] * free);
-            let vel = madd::<FMA>(dt, acc, *v) * damp;
-            *v = vel;
-            *u = madd::<FMA>(dt * free, vel, *u);
-        }
-    }
-}
-
-/// [`update_except`] in eight-lane registers: the arithmetic of
-/// [`update_ranged_avx2`], the stores masked.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn update_except_avx2(
-    model: &Model,
-    state: RawState,
-    force: [&[f32]; 3],
-    range: std::ops::Range<usize>,
-    mut late: impl FnMut(usize) -> bool,
-) -> usize {
-    use std::arch::x86_64::*;
-    let dt = model.params.timestep as f32;
-    let g = model.params.gravity.map(|x| x as f32);
-    let n = range.len();
-    let (im, free, damp) = (
-        &model.inv_mass[range.clone()],
-        &model.free[range.clone()],
-        &model.damp[range.clone()],
-    );
-    let j0 = range.start - state.base;
-    let dtv = _mm256_set1_ps(dt);
-    let whole = n - n % L;
-    let mut done = 0;
-    let mut i = 0;
-    while i < whole {
-        let mut mask = [0i32; L];
-        for (l, m) in mask.iter_mut().enumerate() {
-            if !late(range.start + i + l) {
-                *m = -1;
-                done += 1;
-            }
-        }
-        // SAFETY: `i + 8 <= whole <= n`: the model's slices are cut to
-        // `range` and `force`'s are at least `n` long (checked); the state's
-        // pointers hold `range` (the caller's promise). Masked-out lanes
-        // are read, not written.
-        unsafe {
-            let m = _mm256_loadu_si256(mask.as_ptr() as *const __m256i);
-            let fr = _mm256_loadu_ps(free.as_ptr().add(i));
-            let imv = _mm256_loadu_ps(im.as_ptr().add(i));
-            let dmp = _mm256_loadu_ps(damp.as_ptr().add(i));
-            for c in 0..3 {
-                let (u, v) = (state.u[c].add(j0 + i), state.v[c].add(j0 + i));
-                let gc = _mm256_set1_ps(g[c]);
-                let acc = _mm256_fmadd_ps(
-                    _mm256_loadu_ps(force[c].as_ptr().add(i)),
-                    imv,
-                    _mm256_mul_ps(gc, fr),
-                );
-                let vel = _mm256_mul_ps(_mm256_fmadd_ps(dtv, acc, _mm256_loadu_ps(v)), dmp);
-                _mm256_maskstore_ps(v, m, vel);
-                let un = _mm256_fmadd_ps(_mm256_mul_ps(dtv, fr), vel, _mm256_loadu_ps(u));
-                _mm256_maskstore_ps(u, m, un);
-            }
-        }
-        i += L;
-    }
-    for k in whole..n {
-        let v = range.start + k;
-        if !late(v) {
-            // SAFETY: the caller's promise.
-            unsafe { update_one::<true>(model, state, force, k, v) };
-            done += 1;
-        }
-    }
-    done
 }
 
 /// Phase (d) for the vertices `range` of `span`, and the displacement
@@ -1229,7 +935,7 @@ unsafe fn update_except_avx2(
 pub(crate) fn update_tiles(
     model: &Model,
     span: &mut Span,
-    force: [&[f32]; 3],
+    force: &[Vec<f32>; 3],
     range: std::ops::Range<usize>,
     tile_u: &mut [[[f32; 3]; 2]],
     tiles: std::ops::Range<usize>,
@@ -1249,7 +955,7 @@ pub(crate) fn update_tiles(
 fn update_tiles_avx2(
     model: &Model,
     span: &mut Span,
-    force: [&[f32]; 3],
+    force: &[Vec<f32>; 3],
     range: std::ops::Range<usize>,
     tile_u: &mut [[[f32; 3]; 2]],
     tiles: std::ops::Range<usize>,
@@ -1283,7 +989,7 @@ fn update_tiles_avx2(
 fn update_ranged_avx2(
     model: &Model,
     span: &mut Span,
-    force: [&[f32]; 3],
+    force: &[Vec<f32>; 3],
     range: std::ops::Range<usize>,
 ) -> [[f32; 3]; 2] {
     use std::arch::x86_64::*;
@@ -1302,7 +1008,7 @@ fn update_ranged_avx2(
         let (u, v, f) = (
             &mut span.u[c][local.clone()],
             &mut span.v[c][local.clone()],
-            &force[c][local.clone()],
+            &force[c][range.clone()],
         );
         let gc = _mm256_set1_ps(g[c]);
         let mut lo = _mm256_set1_ps(f32::INFINITY);
@@ -1364,7 +1070,7 @@ fn update_ranged_avx2(
 fn update_body<const FMA: bool>(
     model: &Model,
     span: &mut Span,
-    force: [&[f32]; 3],
+    force: &[Vec<f32>; 3],
     range: std::ops::Range<usize>,
 ) {
     let dt = model.params.timestep as f32;
@@ -1379,7 +1085,7 @@ fn update_body<const FMA: bool>(
         let (u, v, f) = (
             &mut span.u[c][local.clone()],
             &mut span.v[c][local.clone()],
-            &force[c][local.clone()],
+            &force[c][range.clone()],
         );
         for i in 0..range.len() {
             let acc = madd::<FMA>(f[i], im[i], g[c] * free[i]);
@@ -1390,62 +1096,11 @@ fn update_body<const FMA: bool>(
     }
 }
 
-/// Phase (d) for the deferred vertices, after their second summation
-/// (the tile pass left them). Returns the vertices updated.
-pub(crate) fn update_deferred(model: &Model, state: &mut State, ws: &Workspace) -> usize {
-    let (mut span, _) = Span::all(state);
-    let force = ws.force.each_ref().map(|f| f.as_slice());
-    for &v in model.deferred.iter() {
-        let v = v as usize;
-        update_vertices(model, &mut span, force, v..v + 1);
-    }
-    model.deferred.len()
-}
-
-/// The displacement ranges of the tiles among `tiles` that hold deferred
-/// vertices, once those are updated ([`update_deferred`]).
-pub(crate) fn deferred_ranges(model: &Model, state: &mut State, tiles: std::ops::Range<usize>) {
-    let (span, tile_u) = Span::all(state);
-    for t in tiles {
-        if model.tile_deferred[t] > 0 {
-            tile_ranges_into(model, &span, &mut tile_u[t..t + 1], t..t + 1);
-        }
-    }
-}
-
 /// Per tile of `tiles`, the range of each displacement component (the
 /// broad phase looks for a tile's vertices where the tool is, shifted
 /// back by how far they moved), from the vertices `span` holds, into
 /// `tile_u`, the piece of `State::tile_u` that begins at `tiles.start`.
 pub(crate) fn tile_ranges_into(
-    model: &Model,
-    span: &Span,
-    tile_u: &mut [[[f32; 3]; 2]],
-    tiles: std::ops::Range<usize>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if kernel() != Kernel::Portable {
-        // SAFETY: as in `update_vertices`.
-        return unsafe { tile_ranges_avx2(model, span, tile_u, tiles) };
-    }
-    tile_ranges_body(model, span, tile_u, tiles);
-}
-
-/// [`tile_ranges_body`] in eight-lane registers (the same lanes and
-/// compare-and-select: the same bits).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn tile_ranges_avx2(
-    model: &Model,
-    span: &Span,
-    tile_u: &mut [[[f32; 3]; 2]],
-    tiles: std::ops::Range<usize>,
-) {
-    tile_ranges_body(model, span, tile_u, tiles);
-}
-
-#[inline(always)]
-fn tile_ranges_body(
     model: &Model,
     span: &Span,
     tile_u: &mut [[[f32; 3]; 2]],
@@ -1763,17 +1418,16 @@ mod tests {
         elastic(&m, &mut a, &mut ws);
         summation(&m, &mut ws);
         let tiles = m.tiles.len();
-        let force = ws.force.each_ref().map(|f| f.as_slice());
         {
             let (mut span, tile_u) = Span::all(&mut a);
-            update_tiles(&m, &mut span, force, 0..m.nv, tile_u, 0..tiles);
+            update_tiles(&m, &mut span, &ws.force, 0..m.nv, tile_u, 0..tiles);
         }
         {
             let (mut span, tile_u) = Span::all(&mut b);
             if kernel() == Kernel::Portable {
-                update_body::<false>(&m, &mut span, force, 0..m.nv);
+                update_body::<false>(&m, &mut span, &ws.force, 0..m.nv);
             } else {
-                update_body::<true>(&m, &mut span, force, 0..m.nv);
+                update_body::<true>(&m, &mut span, &ws.force, 0..m.nv);
             }
             tile_ranges_into(&m, &span, tile_u, 0..tiles);
         }
@@ -1816,7 +1470,7 @@ mod tests {
                 batch0: 0,
                 slot0: 0,
             };
-            elastic_body::<false>(&m, Displacements::of(&b.u), &mut b.q, &mut wb.out, at, all);
+            elastic_body::<false>(&m, &b.u, &mut b.q, &mut wb.out, at, all);
         }
         let scale = wa.out.iter().fold(0f32, |x, y| x.max(y.abs()));
         assert!(scale > 0.0);

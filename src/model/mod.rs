@@ -139,11 +139,6 @@ pub struct Model {
     /// topology change, and every one that gained an element since).
     pub(crate) deferred: FixedVec<u32>,
     pub(crate) is_deferred: Vec<bool>,
-    /// Per tile: how many of its vertices are deferred. Phase (d) runs
-    /// in the tile pass, right after a tile's summation, for a tile with
-    /// none; in a tile with some, it leaves those until their second
-    /// summation.
-    pub(crate) tile_deferred: Vec<u32>,
     pub(crate) elements: usize,
     pub(crate) rest: [Vec<f32>; 3],
     pub(crate) mass: Vec<f32>,
@@ -272,9 +267,6 @@ pub struct Workspace {
     /// vertices' range; and per worker, how many it left.
     pub(crate) crossing: Vec<u32>,
     pub(crate) crossing_len: Vec<usize>,
-    /// Per tile, on the pool: some of its vertices were crossing, so its
-    /// displacement ranges are taken after they are updated.
-    pub(crate) tile_late: Vec<bool>,
 }
 
 impl Model {
@@ -549,7 +541,6 @@ impl Workspace {
             partial: vec![Default::default(); kernels::collision_chunks(model)],
             crossing: vec![0; model.static_nv],
             crossing_len: vec![0; 1],
-            tile_late: vec![false; model.tiles.len()],
         }
     }
 

@@ -400,23 +400,6 @@ impl<'a, T> Parts<'a, T> {
         }
     }
 
-    /// The slice's first element, for reads of indices no piece in use
-    /// holds.
-    pub(crate) fn as_ptr(&self) -> *const T {
-        self.ptr
-    }
-
-    /// The slice's first element, for writes of indices no piece in use
-    /// holds.
-    pub(crate) fn as_mut_ptr(&self) -> *mut T {
-        self.ptr
-    }
-
-    /// The slice's length.
-    pub(crate) fn len(&self) -> usize {
-        self.len
-    }
-
     /// The piece `range` of the slice.
     ///
     /// # Safety

@@ -4,10 +4,9 @@
 use std::time::Instant;
 
 use super::implicit::{self, Residual};
-use super::kernels::{self, Span};
-use super::pooled;
 use super::tool::{Feedback, Tool};
 use super::{Mode, Model, Pool, State, Workspace};
+use super::{kernels, pooled};
 
 /// A source of time for phase accounting, in nanoseconds.
 pub trait PhaseClock {
@@ -140,48 +139,30 @@ pub fn step_tools(
     } else {
         tiled_phases(model, state, ws, clock, &mut r);
     }
-    // Phase (d) ran in the tile pass for every vertex but the deferred
-    // ones (summed again here, after the made batches); they are updated
-    // now, then the ranges of the tiles that hold some are taken.
     if !model.deferred.is_empty() {
         let t1 = clock.now_ns();
-        if pool.threads() > 1 {
-            let (terms, updated) = pooled::summation_deferred(&pool, model, state, ws);
-            r.work.summation += terms;
-            r.work.update += updated;
-            // Summed and updated vertex by vertex, timed as (c).
-            let t2 = clock.now_ns();
-            r.ns.summation += t2 - t1;
-            pooled::deferred_ranges(&pool, model, state);
-            r.ns.update += clock.now_ns() - t2;
+        r.work.summation += if pool.threads() > 1 {
+            pooled::summation_deferred(&pool, model, ws)
         } else {
-            r.work.summation += kernels::summation_deferred(model, ws) as u64;
-            let t2 = clock.now_ns();
-            r.ns.summation += t2 - t1;
-            r.work.update += kernels::update_deferred(model, state, ws) as u64;
-            kernels::deferred_ranges(model, state, 0..model.tiles.len());
-            r.ns.update += clock.now_ns() - t2;
-        }
+            kernels::summation_deferred(model, ws) as u64
+        };
+        r.ns.summation += clock.now_ns() - t1;
     }
-    // Every vertex once: the layout's in their tiles (or late, after
-    // their second summation), and every made vertex is deferred.
-    assert_eq!(
-        r.work.update, model.nv as u64,
-        "phase (d) updated every vertex once"
-    );
+    let t3 = clock.now_ns();
+    r.work.update = if pool.threads() > 1 {
+        pooled::update(&pool, model, state, ws)
+    } else {
+        kernels::update_checked(model, state, ws) as u64
+    };
     let t4 = clock.now_ns();
+    r.ns.update = t4 - t3;
     collide(model, state, ws, tools, feedback, clock, t4, &mut r);
     r
 }
 
-/// Phases (a), (c) and (d) on one thread, tile by tile, so that a tile's
-/// vertices are summed while its elements' forces are in cache, and
-/// updated while their displacements, velocities and forces are: no
-/// element of a later tile reads them (a vertex is in the tile of the
-/// last batch that touches it), but the deferred ones, which the made
-/// batches read and which are summed again after them, are left for
-/// then. Then the batches made by topology change. Each phase is timed
-/// on its own.
+/// Phases (a) and (c) on one thread, tile by tile, so that a tile's
+/// vertices are summed while its elements' forces are in cache; then the
+/// batches made by topology change. Each is timed on its own.
 fn tiled_phases(
     model: &Model,
     state: &mut State,
@@ -189,8 +170,7 @@ fn tiled_phases(
     clock: &mut impl PhaseClock,
     r: &mut StepReport,
 ) {
-    pooled::check_pieces(model);
-    for (t, tile) in model.tiles.iter().enumerate() {
+    for tile in &model.tiles {
         let t0 = clock.now_ns();
         let (b0, b1) = tile.batches;
         r.work.elastic +=
@@ -199,20 +179,8 @@ fn tiled_phases(
         let (v0, v1) = tile.vertices;
         r.work.summation += kernels::summation_vertices(model, ws, v0 as usize..v1 as usize) as u64;
         let t2 = clock.now_ns();
-        let (mut span, tile_u) = Span::all(state);
-        let force = ws.force.each_ref().map(|f| f.as_slice());
-        let deferred = model.tile_deferred[t] > 0;
-        let (range, updated) = kernels::update_tile(model, &mut span, force, t, deferred, |v| {
-            model.is_deferred[v]
-        });
-        if let Some(range) = range {
-            tile_u[t] = range;
-        }
-        r.work.update += updated as u64;
-        let t3 = clock.now_ns();
         r.ns.elastic += t1 - t0;
         r.ns.summation += t2 - t1;
-        r.ns.update += t3 - t2;
     }
     if model.batches.len() > model.static_batches {
         let t0 = clock.now_ns();
@@ -224,9 +192,9 @@ fn tiled_phases(
     }
 }
 
-/// Phases (a), (c) and (d) of the layout fused across the pool
-/// ([`pooled::elastic_summed`]), then (a) for the batches made by
-/// topology change.
+/// Phases (a) and (c) across the pool: every layout batch, then (after
+/// the barrier) every layout vertex, then the batches made by topology
+/// change. Each is timed on its own.
 fn pooled_phases(
     pool: &Pool,
     model: &Model,
@@ -237,12 +205,11 @@ fn pooled_phases(
 ) {
     pooled::check_pieces(model);
     let t0 = clock.now_ns();
-    let (lanes, terms, updated) = pooled::elastic_summed(pool, model, state, ws);
+    let (lanes, terms) = pooled::elastic_summed(pool, model, state, ws);
     r.work.elastic += lanes;
     r.work.summation += terms;
-    r.work.update += updated;
-    // Fused, the layout's summation and update are timed with its
-    // elements: (c) and (d) keep no time of their own here.
+    // Fused, the layout's summation is timed with its elements: (c)
+    // keeps no time of its own here.
     let made = model.static_batches..model.batches.len();
     r.work.elastic += pooled::elastic(pool, model, state, ws, made);
     let t1 = clock.now_ns();
