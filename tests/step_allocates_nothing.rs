@@ -247,6 +247,55 @@ fn ticks_that_cut_tear_and_reconstruct_allocate_nothing() {
     }
 }
 
+/// Cutting ticks with the step on a pool of 2 threads: the deferred
+/// vertices' summation and update and the ranges of their tiles (made
+/// vertices from the first split on), the crossing vertices' update, the
+/// tearing screen and the sweep on the pool allocate nothing, on the
+/// caller or on the helper.
+#[test]
+fn ticks_that_cut_on_a_pool_allocate_nothing_on_any_thread() {
+    use grm::cut::ToolMode;
+    let scene = config::load(Path::new("configs/scenes/cube-32.ron")).unwrap();
+    let mut cut = tissue::Cut::of_scene(&scene);
+    let pool = std::sync::Arc::new(model::Pool::new(2));
+    cut.pipeline.ws.set_pool(pool.clone());
+    let blade = model::ToolShape::Capsule {
+        radius: 0.5e-3,
+        half_length: 20e-3,
+    };
+    let f = std::f32::consts::FRAC_1_SQRT_2;
+    let tool = |i: usize| Tool {
+        shape: blade,
+        position: [0.016, 0.016, 0.034 - 0.00003 * i as f32],
+        orientation: [f, f, 0.0, 0.0],
+    };
+    // Into the tissue before counting, so that the counted ticks have
+    // made vertices to defer from their start.
+    for i in 0..250 {
+        cut.tick(Some((&tool(i), ToolMode::Blade)));
+    }
+    let made = cut.tissue.model.vertex_count();
+    counting::assert_the_counter_counts();
+    let all = std::sync::Mutex::new(Vec::with_capacity(2));
+    on_every_thread(&pool, &|| counting::start());
+    for i in 250..600 {
+        cut.tick(Some((&tool(i), ToolMode::Blade)));
+    }
+    on_every_thread(&pool, &|| {
+        let n = counting::stop();
+        all.lock().unwrap().push(n);
+    });
+    let t = cut.cutter().totals();
+    assert!(t.splits > 0 && t.ops > 0, "{t:?}");
+    assert!(
+        cut.tissue.model.vertex_count() > made,
+        "vertices made while counting"
+    );
+    for (w, n) in all.into_inner().unwrap().into_iter().enumerate() {
+        assert_eq!(n, Counts::NONE, "thread {w}, in 350 cutting ticks");
+    }
+}
+
 #[test]
 fn loop_ticks_allocate_nothing_on_either_clock() {
     use grm::rt::{ClockKind, Command, Sim, SimOptions, record};
