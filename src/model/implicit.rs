@@ -480,10 +480,7 @@ fn elastic_terms(pool: &Pool, model: &Model, state: &mut State, ws: &mut Workspa
                 aq.part(bs.start * 4 * L..bs.end * 4 * L),
             )
         };
-        done.fetch_add(
-            kernels::elastic_into(model, u, q, out, bs.clone()),
-            Relaxed,
-        );
+        done.fetch_add(kernels::elastic_into(model, u, q, out, bs.clone()), Relaxed);
         for b in bs.clone() {
             if any[b] == 0 {
                 continue;

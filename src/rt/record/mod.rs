@@ -31,7 +31,7 @@
 //! An `i` line (any version; written by runs in the implicit mode) comes
 //! before the `t` line of the tick it names, at the first tick that
 //! steps and wherever the count of iterations a step changes: the
-//! planner trades them for time ([`crate::rt::Planner::iterations`]), so
+//! planner trades them for time ([`crate::rt::plan::Planner::iterations`]), so
 //! on the real clock they follow the machine, and replay runs the
 //! recorded count instead of planning its own. A recording without `i`
 //! lines (explicit modes, or one written before them) replays with the
