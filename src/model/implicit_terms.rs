@@ -232,24 +232,11 @@ fn mat_mul(x: &[V; 9], y: &[V; 9]) -> [V; 9] {
     o
 }
 
-/// The rotation matrix of the unit quaternion `(w, x, y, z)` per lane.
+/// The rotation matrix of the unit quaternion `(w, x, y, z)` per lane:
+/// the kernels' own (`kernels::quat_to_matrix`), the same arithmetic.
 #[inline(always)]
 fn quat_matrix(q: &[V; 4]) -> [V; 9] {
-    let [w, x, y, z] = q;
-    let mut r = [[0f32; L]; 9];
-    for l in 0..L {
-        let (w, x, y, z) = (w[l], x[l], y[l], z[l]);
-        r[0][l] = 1.0 - 2.0 * (y * y + z * z);
-        r[1][l] = 2.0 * (x * y - w * z);
-        r[2][l] = 2.0 * (x * z + w * y);
-        r[3][l] = 2.0 * (x * y + w * z);
-        r[4][l] = 1.0 - 2.0 * (x * x + z * z);
-        r[5][l] = 2.0 * (y * z - w * x);
-        r[6][l] = 2.0 * (x * z - w * y);
-        r[7][l] = 2.0 * (y * z + w * x);
-        r[8][l] = 1.0 - 2.0 * (x * x + y * y);
-    }
-    r
+    super::kernels::quat_to_matrix(q.as_flattened())
 }
 
 /// `K` components of [`LANES`] from `src`, component `c` at

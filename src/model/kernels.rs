@@ -730,7 +730,7 @@ fn rotation<const FMA: bool>(a: &[Lanes; 9], q: &mut [f32], iters: u32) -> [Lane
 }
 
 #[inline(always)]
-fn quat_to_matrix(q: &[f32]) -> [Lanes; 9] {
+pub(crate) fn quat_to_matrix(q: &[f32]) -> [Lanes; 9] {
     let mut r = [[0f32; L]; 9];
     for l in 0..L {
         let (w, x, y, z) = (q[l], q[L + l], q[2 * L + l], q[3 * L + l]);
