@@ -133,16 +133,20 @@ fn the_residual_falls_with_the_iterations() {
     assert!(last < first_one_iteration(&m0, &s0));
 }
 
-/// Residual against iterations and Chebyshev's ρ, for `docs/model.md`
+/// Residual against iterations and Chebyshev's ρ, for `docs/model.md`:
+/// its table printed and plotted to `docs/img/implicit-convergence.svg`
 /// (`cargo test --release --test implicit_mode -- --ignored --nocapture`).
 #[test]
-#[ignore = "prints the convergence table"]
+#[ignore = "prints the convergence table and writes its plot"]
 fn convergence_table() {
     let m0 = column(50_000.0, true, implicit(10), 9.81, 0.0);
     let (s0, _) = run(&m0, 30);
+    let counts = [1u32, 2, 4, 8, 16, 32, 64, 128, 256];
+    let mut curves = Vec::new();
     for rho in [0.0, 0.9, 0.99] {
         let mut line = format!("rho {rho}:");
-        for it in [1, 2, 4, 8, 16, 32, 64, 128, 256] {
+        let mut curve = Vec::new();
+        for it in counts {
             let mut m = m0.clone();
             m.set_params(Params {
                 mode: Mode::Implicit {
@@ -154,9 +158,66 @@ fn convergence_table() {
             let (mut s, mut ws) = (s0.clone(), Workspace::new(&m));
             let r = model::step(&m, &mut s, &mut ws, None, &mut WallClock::default());
             line += &format!(" {it}:{:.3e}/{:.3e}", r.residual.last, r.residual.first);
+            curve.push((it as f64, r.residual.last as f64));
         }
         println!("{line}");
+        curves.push((rho, curve));
     }
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/img/implicit-convergence.svg");
+    plot_convergence(&path, &curves);
+    println!("plot: {}", path.display());
+}
+
+/// Residual against iterations on log axes, a line per ρ.
+fn plot_convergence(path: &std::path::Path, curves: &[(f64, Vec<(f64, f64)>)]) {
+    use plotters::prelude::*;
+    let root = SVGBackend::new(path, (720, 440)).into_drawing_area();
+    root.fill(&WHITE).unwrap();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Implicit mode: residual |∇Φ| against Jacobi iterations (voxel column, 50 kPa, 1 kHz)",
+            ("sans-serif", 15),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d((1f64..256f64).log_scale(), (5e-8f64..1e-4f64).log_scale())
+        .unwrap();
+    chart
+        .configure_mesh()
+        .x_desc("iterations per step")
+        .y_desc("residual, N")
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .draw()
+        .unwrap();
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+    ];
+    for ((rho, curve), colour) in curves.iter().zip(colours) {
+        chart
+            .draw_series(LineSeries::new(
+                curve.iter().copied(),
+                colour.stroke_width(2),
+            ))
+            .unwrap()
+            .label(format!("Chebyshev ρ = {rho}"))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        chart
+            .draw_series(curve.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+            .unwrap();
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE)
+        .draw()
+        .unwrap();
+    root.present().unwrap();
 }
 
 /// The residual after one iteration from `s`.
