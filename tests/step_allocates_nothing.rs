@@ -122,16 +122,21 @@ fn on_every_thread(pool: &model::Pool, f: &(dyn Fn() + Sync)) {
     assert_eq!(ran.into_inner(), threads, "every thread ran");
 }
 
-#[test]
-fn an_implicit_step_allocates_nothing() {
-    let (m, mut s, mut ws, tool) = pressed_cube(|p| model::Params {
+/// The implicit mode, 4 iterations at ρ 0.9, with the volume term.
+fn implicit(p: model::Params) -> model::Params {
+    model::Params {
         mode: model::Mode::Implicit {
             iterations: 4,
             rho: 0.9,
         },
         poisson: Some(0.45),
         ..p
-    });
+    }
+}
+
+#[test]
+fn an_implicit_step_allocates_nothing() {
+    let (m, mut s, mut ws, tool) = pressed_cube(implicit);
     assert!(
         m.anisotropic_elements() > 0,
         "the isotropic-affine term has elements to work on"
@@ -156,14 +161,7 @@ fn an_implicit_step_allocates_nothing() {
 /// allocates on the caller or on the helper.
 #[test]
 fn an_implicit_step_on_a_pool_allocates_nothing_on_any_thread() {
-    let (m, mut s, mut ws, tool) = pressed_cube(|p| model::Params {
-        mode: model::Mode::Implicit {
-            iterations: 4,
-            rho: 0.9,
-        },
-        poisson: Some(0.45),
-        ..p
-    });
+    let (m, mut s, mut ws, tool) = pressed_cube(implicit);
     let pool = std::sync::Arc::new(model::Pool::new(2));
     assert_eq!(pool.threads(), 2);
     ws.set_pool(pool.clone());
