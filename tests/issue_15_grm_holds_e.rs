@@ -53,10 +53,9 @@ fn the_grm_column_holds_e_within_15_percent_at_both_moduli() {
 }
 
 /// The full-size Hertz block (40 × 40 × 36 voxels, 11,062 GRM elements,
-/// 10 sweeps a tick) takes minutes in a test build: run it with
-/// `cargo test --release -p grm --test issue_15_grm_holds_e -- --ignored`.
+/// 10 sweeps a tick): minutes in a test build while the implicit solve
+/// was scalar and on one thread, about 10 s now.
 #[test]
-#[ignore = "minutes in a test build; run with --release -- --ignored"]
 fn the_grm_feels_hertz_within_20_percent() {
     // ν is not measured here (no poisson case): Hertz takes ν = 0, the
     // model's own without a volume term.
