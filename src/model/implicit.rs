@@ -302,23 +302,6 @@ pub(crate) fn sweep_chunk_capacity(model: &Model) -> usize {
     model.tiles.len() + model.nv_cap.div_ceil(MADE_CHUNK) + 1
 }
 
-/// Per share `w` of `n`: the batches whose slots begin in its part of the
-/// slots (as the explicit phase (a) splits them); consecutive and
-/// disjoint in share order.
-fn batch_share(model: &Model, w: usize, n: usize) -> std::ops::Range<usize> {
-    let batches = &model.batches[..];
-    let Some(last) = batches.last() else {
-        return 0..0;
-    };
-    let first = batches[0].slot0 as usize;
-    let slots = (last.slot0 + last.n) as usize - first;
-    let at = |w: usize| {
-        let s = first + share(slots, w, n).start;
-        batches.partition_point(|b| (b.slot0 as usize) < s)
-    };
-    at(w)..if w + 1 == n { batches.len() } else { at(w + 1) }
-}
-
 /// Per lane, what the step's sweeps and its Jacobi diagonal take from
 /// the rest quantities and the params: each lane's share of `D`
 /// (`ws.lane_diag`: `s_e (1 − 1/n)` plus the volume term's Gershgorin
@@ -465,7 +448,7 @@ fn elastic_terms(pool: &Pool, model: &Model, state: &mut State, ws: &mut Workspa
     let aq = Parts::new(&mut ws.affine_q);
     let (kappa, terms, any) = (&ws.lane_kappa, &ws.lane_terms, &ws.batch_terms);
     pool.run(&|w, n| {
-        let bs = batch_share(model, w, n);
+        let bs = pooled::batches_by_slots(model, 0..model.batches.len(), w, n);
         if bs.is_empty() {
             return;
         }

@@ -45,8 +45,31 @@ fn piece(bound: &impl Fn(usize, usize) -> usize, w: usize, n: usize, end: usize)
     (bound(w, n), if w + 1 == n { end } else { bound(w + 1, n) })
 }
 
-/// Phase (a) for batches `range`, split between the workers by slots (the
-/// work of a batch is its vertex count). Returns the element lanes done.
+/// Share `w` of `n` of the batches `range`, split by slots (the work of
+/// a batch is its vertex count): the batches whose first slot is in the
+/// share's part of the slots; consecutive and disjoint in share order.
+pub(crate) fn batches_by_slots(
+    model: &Model,
+    range: std::ops::Range<usize>,
+    w: usize,
+    n: usize,
+) -> std::ops::Range<usize> {
+    let batches = &model.batches[range.clone()];
+    let Some(last) = batches.last() else {
+        return range;
+    };
+    let first = batches[0].slot0 as usize;
+    let slots = (last.slot0 + last.n) as usize - first;
+    let bound = |w: usize, n: usize| {
+        let s = first + share(slots, w, n).start;
+        range.start + batches.partition_point(|b| (b.slot0 as usize) < s)
+    };
+    let (b0, b1) = piece(&bound, w, n, range.end);
+    b0..b1
+}
+
+/// Phase (a) for batches `range`, split between the workers by slots
+/// ([`batches_by_slots`]). Returns the element lanes done.
 pub(crate) fn elastic(
     pool: &Pool,
     model: &Model,
@@ -57,20 +80,11 @@ pub(crate) fn elastic(
     if range.is_empty() {
         return 0;
     }
-    let batches = &model.batches[range.clone()];
-    let first = batches[0].slot0 as usize;
-    let slots = (batches[batches.len() - 1].slot0 + batches[batches.len() - 1].n) as usize - first;
-    // The first batch of worker w's share of the slots.
-    let bound = |w: usize, n: usize| {
-        let s = first + share(slots, w, n).start;
-        range.start + batches.partition_point(|b| (b.slot0 as usize) < s)
-    };
     let u = &state.u;
     let q = Parts::new(&mut state.q);
     let out = Parts::new(&mut ws.out);
     pool.run(&|w, n| {
-        let (b0, b1) = piece(&bound, w, n, range.end);
-        let mine = b0..b1;
+        let mine = batches_by_slots(model, range.clone(), w, n);
         let (qs, os) = kernels::batch_spans(model, mine.clone());
         // SAFETY: the workers' batch ranges are consecutive and disjoint
         // (bounds in worker order), and so are their spans: batches hold
