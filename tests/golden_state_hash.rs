@@ -29,6 +29,16 @@
 //! portable 590 faces, 410 splits, 1,918 operations, 8,864 elements,
 //! `0990a9f083818789`; AVX2/AVX-512 768, 596, 2,017, 8,908,
 //! `5e6e56919293a3f5` (`docs/realtime.md`, "The virtual clock").
+//!
+//! Re-pinned when the blade's sweep began to examine only the voxels
+//! whose deformed centres come within a voxel of the swept quad (issue
+//! 16): it finds the same faces in the same order (with the cost table's
+//! `blade_ns` at 0 every shipped run ends in the same state before and
+//! after), but the cost table charges `blade_ns` per voxel examined, so a
+//! sweeping tick is cheaper on the virtual clock and the planner does
+//! more in it. Before: portable 577 faces, 390 splits, 1,960 operations,
+//! 8,868 elements, `da4052262b27ab20`; AVX2/AVX-512 767, 594, 1,987,
+//! 8,910, `29bc6834a9ba2ebb`.
 
 use std::path::Path;
 
@@ -44,8 +54,8 @@ type Golden = (u64, u64, u64, u64, usize, &'static str);
 
 fn golden(k: Kernel) -> Golden {
     match k {
-        Kernel::Portable => (0, 577, 390, 1960, 8868, "da4052262b27ab20"),
-        Kernel::Avx2Fma | Kernel::Avx512Vl => (0, 767, 594, 1987, 8910, "29bc6834a9ba2ebb"),
+        Kernel::Portable => (0, 552, 351, 1919, 8835, "0f4e189b77efb54b"),
+        Kernel::Avx2Fma | Kernel::Avx512Vl => (0, 756, 577, 2030, 8910, "e5db9ba064db0a11"),
     }
 }
 

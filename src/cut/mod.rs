@@ -167,8 +167,9 @@ const HEADROOM_LIST: usize = 4096;
 pub(crate) const PENDING_FACES: usize = 1 << 16;
 /// Bit of `released` that marks a pending face of axis 0 (1 and 2 above).
 pub(crate) const PENDING: u8 = 1 << 3;
-/// Voxels of the blade's box whose centres are cached per tick.
-pub(crate) const BLADE_BOX: usize = 1 << 16;
+/// Faces the blade's sweep finds crossed in one tick, kept to be queued
+/// in sweep order; past it a face is queued as it is found.
+pub(crate) const BLADE_HITS: usize = 1 << 16;
 
 /// The cutter's workspace: its tunables, work queues, visit stamps,
 /// momentum ledger, scratch, blade cache and totals — no tissue data.
@@ -193,16 +194,21 @@ pub struct Cutter {
     pub(crate) sweep_batch: usize,
     /// Per tool id: its blade's edge a tick ago (`None`: not a blade then).
     pub(crate) blade_prev: [Option<([f32; 3], [f32; 3])>; crate::model::TOOL_CAPACITY],
-    /// Deformed voxel centres of the blade's box, each computed once
-    /// (reserved for [`BLADE_BOX`] voxels; a larger box computes them as
-    /// it goes).
-    pub(crate) blade_centres: FixedVec<[f64; 3]>,
+    /// The faces (`voxel << 2 | axis`) the blade's sweep found crossed
+    /// this tick, sorted before they are queued (room for
+    /// [`BLADE_HITS`]).
+    pub(crate) blade_hits: FixedVec<u32>,
     /// Per element: the sweep round its mean displacement was last
     /// computed in, and that mean (so a coarse element's is computed once
     /// per sweep, not once per voxel).
     pub(crate) mean_round: Vec<u32>,
     pub(crate) mean_u: Vec<[f64; 3]>,
     pub(crate) sweep_round: u32,
+    /// Per tile: the sweep round its displacement range was last taken
+    /// in, and that range (the blade's prune by blocks).
+    pub(crate) tile_round: Vec<u32>,
+    pub(crate) tile_ranges: Vec<[[f32; 3]; 2]>,
+    pub(crate) range_round: u32,
     pub(crate) totals: CutTotals,
     pub(crate) stopped: bool,
 }
@@ -233,10 +239,13 @@ impl Cutter {
             scratch: refine::Scratch::new(ecap),
             sweep_batch: 0,
             blade_prev: [None; crate::model::TOOL_CAPACITY],
-            blade_centres: FixedVec::with_capacity(BLADE_BOX),
+            blade_hits: FixedVec::with_capacity(BLADE_HITS),
             mean_round: vec![0; ecap],
             mean_u: vec![[0.0; 3]; ecap],
             sweep_round: 0,
+            tile_round: vec![0; tissue.model.tiles.len()],
+            tile_ranges: vec![[[0.0; 3]; 2]; tissue.model.tiles.len()],
+            range_round: 0,
             totals: Default::default(),
             stopped: false,
         }

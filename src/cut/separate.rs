@@ -75,18 +75,27 @@ fn mean_u_of(t: &Topology, state: &State, e: u32) -> [f64; 3] {
     mean_u
 }
 
-/// Deformed centre of voxel `p`: the mean of its element's vertices
-/// for a level-0 element; for a larger one the rest centre moved by
-/// the element's mean displacement.
-fn centre(t: &Topology, state: &State, p: [u32; 3]) -> [f64; 3] {
-    let h = t.voxel_size;
-    let rest = p.map(|x| (x as f64 + 0.5) * h);
-    let Some(e) = t.element_at(p) else {
-        return rest;
-    };
-    let mean_u = mean_u_of(t, state, e);
-    [0, 1, 2].map(|k| rest[k] + mean_u[k])
+/// A rest box (least, greatest corner), m.
+type RestBox = ([f32; 3], [f32; 3]);
+
+/// The made vertices' (`static_nv..nv`) rest box and displacement range
+/// now; `None` when there are none.
+fn made_ranges(model: &Model, state: &State) -> Option<(RestBox, [[f32; 3]; 2])> {
+    let (v0, v1) = (model.static_nv, model.nv);
+    if v0 == v1 {
+        return None;
+    }
+    let (mut rest, mut u) = (([0f32; 3], [0f32; 3]), [[0f32; 3]; 2]);
+    for k in 0..3 {
+        (rest.0[k], rest.1[k]) = crate::model::min_max(&model.rest[k][v0..v1]);
+        (u[0][k], u[1][k]) = crate::model::min_max(&state.u[k][v0..v1]);
+    }
+    Some((rest, u))
 }
+
+/// The level of the blocks by which the blade's sweep passes over tissue
+/// that cannot come near it (8 voxels a side).
+const PRUNE_LEVEL: u8 = 3;
 
 impl Cutter {
     /// Finding: tearing and the blade. Every face found goes to the
@@ -392,69 +401,426 @@ impl Cutter {
             |(n, d): ([f64; 3], f64), x: [f64; 3]| n[0] * x[0] + n[1] * x[1] + n[2] * x[2] - d;
         let apart =
             |k: usize, p: [f64; 3], q: [f64; 3]| side(planes[k], p) * side(planes[k], q) > 0.0;
-        // Each voxel's deformed centre once: the box's centres first (when
-        // the box fits the scratch), then the dual edges out of each voxel.
-        let n = [0, 1, 2].map(|k| (v1[k] - v0[k]) as usize);
-        let mut cached = n[0] * n[1] * n[2] <= self.blade_centres.capacity();
-        self.blade_centres.clear();
-        if cached {
-            self.sweep_round = self.sweep_round.wrapping_add(1);
-            if self.sweep_round == 0 {
-                self.mean_round.fill(0);
-                self.sweep_round = 1;
-            }
-            let h = t.voxel_size;
-            for z in v0[2]..v1[2] {
-                for y in v0[1]..v1[1] {
-                    for x in v0[0]..v1[0] {
-                        let p = [x, y, z];
-                        let rest = p.map(|x| (x as f64 + 0.5) * h);
-                        let c = match t.element_at(p) {
-                            None => rest,
-                            Some(e) => {
-                                let u = self.mean_displacement(t, state, e);
-                                [0, 1, 2].map(|k| rest[k] + u[k])
+        // Candidates by element: a voxel's deformed centre is its rest
+        // centre moved by its element's mean displacement, so each
+        // element that meets the box gives the sub-box of its voxels whose
+        // centres can be within a voxel of the swept quad's box (`near`);
+        // only those are examined. A face is tested from its lower voxel
+        // when that one is near, else from its upper one when that one is
+        // near: every face with an end near the quad, each once. A dual
+        // edge that crosses the quad with neither end within a voxel of
+        // its box would be longer than two voxels.
+        let hh = t.voxel_size;
+        let glo = [0, 1, 2].map(|k| lo[k] as f64 - hh);
+        let ghi = [0, 1, 2].map(|k| hi[k] as f64 + hh);
+        let near = |c: [f64; 3]| (0..3).all(|k| c[k] >= glo[k] && c[k] <= ghi[k]);
+        let crosses = |cp: [f64; 3], cq: [f64; 3]| {
+            !apart(0, cp, cq) && segment_hits_triangle(cp, cq, a0, b0, b1)
+                || !apart(1, cp, cq) && segment_hits_triangle(cp, cq, a0, b1, a1)
+        };
+        self.sweep_round = self.sweep_round.wrapping_add(1);
+        if self.sweep_round == 0 {
+            self.mean_round.fill(0);
+            self.sweep_round = 1;
+        }
+        self.blade_hits.clear();
+        // The voxels whose faces can be tested: the box and one layer
+        // above it along each axis (upper voxels of the box's faces).
+        let w1 = [0, 1, 2].map(|k| (v1[k] + 1).min(t.dims[k]));
+        // Elements above the level of 8-voxel blocks (few) each on its
+        // own; the rest by those blocks: a block is passed over when its
+        // voxels' centres, moved by any displacement of a vertex resting
+        // in it (the ranges, taken now, of the tiles and of the made
+        // vertices whose rest boxes meet it), cannot come near.
+        let top = (t.lut.levels() - 1) as u8;
+        let g = [glo, ghi];
+        for l in PRUNE_LEVEL.min(top) + 1..=top {
+            let b0 = v0.map(|x| x >> l);
+            let b1 = w1.map(|x| ((x - 1) >> l) + 1);
+            self.blade_block(t, state, l, [b0, b1], [v0, v1, w1], g, near, crosses, c);
+        }
+        let top = PRUNE_LEVEL.min(top);
+        self.range_round = self.range_round.wrapping_add(1);
+        if self.range_round == 0 {
+            self.tile_round.fill(0);
+            self.range_round = 1;
+        }
+        let made = made_ranges(model, state);
+        let tol = 1e-6 * hh;
+        let t0 = v0.map(|x| x >> top);
+        let t1 = w1.map(|x| ((x - 1) >> top) + 1);
+        for tz in t0[2]..t1[2] {
+            for ty in t0[1]..t1[1] {
+                for tx in t0[0]..t1[0] {
+                    let tb = [tx, ty, tz];
+                    let bm0 = tb.map(|x| (x << top) as f64 * hh - tol);
+                    let bm1 = tb.map(|x| ((x + 1) << top) as f64 * hh + tol);
+                    let meets = |(lo, hi): RestBox| {
+                        (0..3).all(|k| lo[k] as f64 <= bm1[k] && hi[k] as f64 >= bm0[k])
+                    };
+                    let (mut ulo, mut uhi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+                    for tile in 0..model.tile_rest.len() {
+                        if meets(model.tile_rest[tile]) {
+                            let [lo, hi] = self.tile_range(model, state, tile);
+                            for k in 0..3 {
+                                ulo[k] = ulo[k].min(lo[k]);
+                                uhi[k] = uhi[k].max(hi[k]);
                             }
-                        };
-                        cached &= self.blade_centres.try_push(c).is_ok();
+                        }
+                    }
+                    if let Some((rest, [lo, hi])) = made
+                        && meets(rest)
+                    {
+                        for k in 0..3 {
+                            ulo[k] = ulo[k].min(lo[k]);
+                            uhi[k] = uhi[k].max(hi[k]);
+                        }
+                    }
+                    let reach = (0..3).all(|k| {
+                        ulo[k] <= uhi[k]
+                            && bm1[k] - 0.5 * hh + uhi[k] as f64 + tol >= glo[k]
+                            && bm0[k] + 0.5 * hh + ulo[k] as f64 - tol <= ghi[k]
+                    });
+
+                    if !reach {
+                        continue;
+                    }
+
+                    for l in 0..=top {
+                        let sh = top - l;
+                        let b0 = [0, 1, 2].map(|k| (tb[k] << sh).max(v0[k] >> l));
+                        let b1 = [0, 1, 2].map(|k| ((tb[k] + 1) << sh).min(((w1[k] - 1) >> l) + 1));
+                        self.blade_block(t, state, l, [b0, b1], [v0, v1, w1], g, near, crosses, c);
                     }
                 }
             }
         }
-        let at = |s: &Self, t: &Topology, p: [u32; 3]| -> [f64; 3] {
-            if cached && (0..3).all(|k| p[k] < v1[k]) {
-                let i = [0, 1, 2].map(|k| (p[k] - v0[k]) as usize);
-                s.blade_centres[(i[2] * n[1] + i[1]) * n[0] + i[0]]
-            } else {
-                centre(t, state, p)
-            }
-        };
-        for z in v0[2]..v1[2] {
-            for y in v0[1]..v1[1] {
-                for x in v0[0]..v1[0] {
-                    let p = [x, y, z];
-                    if t.cells[t.voxel_index(p)] == 0 {
+        // Queued in the order of a sweep over the box (voxel index, then
+        // axis), whatever order the elements gave them.
+        self.blade_hits.as_mut_slice().sort_unstable();
+        for k in 0..self.blade_hits.len() {
+            let f = self.blade_hits[k];
+            let p = t.voxel_at((f >> 2) as usize);
+            self.cross(t, p, (f & 3) as usize, c);
+        }
+    }
+
+    /// The blade's candidates among the elements of level `l` at blocks
+    /// `b0..b1` (of that level): each element whose voxels can come
+    /// within a voxel of the swept quad's box (`[glo, ghi]`) gives the
+    /// voxels of the box `v0..v1` and of its layer above (to `w1`) whose
+    /// deformed centres are near, to [`Cutter::blade_voxel`].
+    #[allow(clippy::too_many_arguments)]
+    fn blade_block(
+        &mut self,
+        t: &mut Topology,
+        state: &State,
+        l: u8,
+        [b0, b1]: [[u32; 3]; 2],
+        [v0, v1, w1]: [[u32; 3]; 3],
+        [glo, ghi]: [[f64; 3]; 2],
+        near: impl Fn([f64; 3]) -> bool + Copy,
+        crosses: impl Fn([f64; 3], [f64; 3]) -> bool + Copy,
+        c: &mut CutReport,
+    ) {
+        let hh = t.voxel_size;
+        for bz in b0[2]..b1[2] {
+            for by in b0[1]..b1[1] {
+                for bx in b0[0]..b1[0] {
+                    let b = [bx, by, bz];
+                    let Some(e) = t.lut.layer(l).get(b) else {
+                        continue;
+                    };
+                    let ei = e as usize;
+                    if !t.alive[ei] || t.level[ei] != l || t.block[ei] != b {
                         continue;
                     }
-                    c.swept += 1;
-                    let cp = at(self, t, p);
-                    for axis in 0..3 {
-                        let mut q = p.map(|x| x as i64);
-                        q[axis] += 1;
-                        if !t.occupied(q)
-                            || t.released[t.voxel_index(p)] & ((1 | super::PENDING) << axis) != 0
-                        {
-                            continue;
+                    // Its mean displacement lies within its vertices'
+                    // range: an element whose voxels cannot come near is
+                    // passed over without computing its mean.
+                    let (mut ulo, mut uhi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+                    for &v in t.verts(e) {
+                        for k in 0..3 {
+                            let x = state.u[k][v as usize];
+                            ulo[k] = ulo[k].min(x);
+                            uhi[k] = uhi[k].max(x);
                         }
-                        let cq = at(self, t, q.map(|x| x as u32));
-                        if !apart(0, cp, cq) && segment_hits_triangle(cp, cq, a0, b0, b1)
-                            || !apart(1, cp, cq) && segment_hits_triangle(cp, cq, a0, b1, a1)
-                        {
-                            self.cross(t, p, axis, c);
+                    }
+                    let tol = 1e-6 * hh;
+                    let reach = (0..3).all(|k| {
+                        let r0 = ((b[k] << l) as f64 + 0.5) * hh + ulo[k] as f64 - tol;
+                        let r1 = (((b[k] + 1) << l) as f64 - 0.5) * hh + uhi[k] as f64 + tol;
+                        r1 >= glo[k] && r0 <= ghi[k]
+                    });
+                    if !reach {
+                        continue;
+                    }
+
+                    let m = self.mean_displacement(t, state, e);
+                    // Rest centres `(x + ½) h` with `(x + ½) h + m` inside
+                    // `[glo, ghi]`, a voxel of room for rounding.
+                    let p0 = [0, 1, 2].map(|k| {
+                        let x = ((glo[k] - m[k]) / hh - 0.5).floor() as i64 - 1;
+                        x.max((b[k] << l) as i64).max(v0[k] as i64) as u32
+                    });
+                    let p1 = [0, 1, 2].map(|k| {
+                        let x = ((ghi[k] - m[k]) / hh - 0.5).ceil() as i64 + 2;
+                        x.min(((b[k] + 1) << l) as i64).min(w1[k] as i64).max(0) as u32
+                    });
+                    for z in p0[2]..p1[2] {
+                        for y in p0[1]..p1[1] {
+                            for x in p0[0]..p1[0] {
+                                let p = [x, y, z];
+                                if (l > 0 && !t.holds(e, p)) || t.cells[t.voxel_index(p)] == 0 {
+                                    continue;
+                                }
+                                let rest = p.map(|x| (x as f64 + 0.5) * hh);
+                                let cp = [0, 1, 2].map(|k| rest[k] + m[k]);
+                                if near(cp) {
+                                    self.blade_voxel(t, state, p, cp, [v0, v1], near, crosses, c);
+                                }
+                            }
                         }
                     }
                 }
             }
+        }
+    }
+
+    /// Tile `tile`'s displacement range now (its vertices' least and
+    /// greatest), taken once per sweep round.
+    fn tile_range(&mut self, model: &Model, state: &State, tile: usize) -> [[f32; 3]; 2] {
+        if self.tile_round[tile] != self.range_round {
+            let (v0, v1) = model.tiles[tile].vertices;
+            let (v0, v1) = (v0 as usize, v1 as usize);
+            let mut r = [[0f32; 3]; 2];
+            for k in 0..3 {
+                (r[0][k], r[1][k]) = crate::model::min_max(&state.u[k][v0..v1]);
+            }
+            self.tile_ranges[tile] = r;
+            self.tile_round[tile] = self.range_round;
+        }
+        self.tile_ranges[tile]
+    }
+
+    /// The blade's tests at voxel `p` (deformed centre `cp`, near the
+    /// swept quad): its faces towards `+axis` when `p` is in the box
+    /// `v`, and towards `−axis` when the voxel below is in the box and not
+    /// near (a near one tests that face itself). A crossed face is kept
+    /// in `blade_hits` (crossed at once when they are full).
+    #[allow(clippy::too_many_arguments)]
+    fn blade_voxel(
+        &mut self,
+        t: &mut Topology,
+        state: &State,
+        p: [u32; 3],
+        cp: [f64; 3],
+        [v0, v1]: [[u32; 3]; 2],
+        near: impl Fn([f64; 3]) -> bool,
+        crosses: impl Fn([f64; 3], [f64; 3]) -> bool,
+        c: &mut CutReport,
+    ) {
+        let inside = |p: [u32; 3]| (0..3).all(|k| p[k] >= v0[k] && p[k] < v1[k]);
+        let open = |t: &Topology, p: [u32; 3], axis: usize| {
+            t.released[t.voxel_index(p)] & ((1 | super::PENDING) << axis) == 0
+        };
+        let mut examined = false;
+        for axis in 0..3 {
+            if inside(p) {
+                examined = true;
+                let mut q = p.map(|x| x as i64);
+                q[axis] += 1;
+                if t.occupied(q) && open(t, p, axis) {
+                    let cq = self.centre_of(t, state, q.map(|x| x as u32));
+                    if crosses(cp, cq) {
+                        self.hit(t, p, axis, c);
+                    }
+                }
+            }
+            if p[axis] > v0[axis] {
+                let mut r = p;
+                r[axis] -= 1;
+                if inside(r) && t.cells[t.voxel_index(r)] != 0 && open(t, r, axis) {
+                    examined = true;
+                    let cr = self.centre_of(t, state, r);
+                    if !near(cr) && crosses(cr, cp) {
+                        self.hit(t, r, axis, c);
+                    }
+                }
+            }
+        }
+        c.swept += examined as u32;
+    }
+
+    /// Keeps the blade's crossing of face `(p, axis)` for this tick's
+    /// queueing in sweep order (crossed at once if the room is used up).
+    fn hit(&mut self, t: &mut Topology, p: [u32; 3], axis: usize, c: &mut CutReport) {
+        let key = (t.voxel_index(p) as u32) << 2 | axis as u32;
+        if self.blade_hits.try_push(key).is_err() {
+            self.cross(t, p, axis, c);
+        }
+    }
+
+    /// The deformed centre of voxel `p`, as [`centre`] gives it, its
+    /// element's mean displacement computed once per sweep round.
+    fn centre_of(&mut self, t: &Topology, state: &State, p: [u32; 3]) -> [f64; 3] {
+        let rest = p.map(|x| (x as f64 + 0.5) * t.voxel_size);
+        match t.element_at(p) {
+            None => rest,
+            Some(e) => {
+                let u = self.mean_displacement(t, state, e);
+                [0, 1, 2].map(|k| rest[k] + u[k])
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cut::CutParams;
+    use crate::model::ToolShape;
+
+    /// A 16³ cube (1 mm voxels) bent far from rest: its top sags by up
+    /// to 10 mm along x and leans by up to 4 mm along y, so the tiles'
+    /// displacement ranges, and the box they give the sweep, are wide.
+    fn bent() -> (Tissue, Workspace, Cutter) {
+        let (l, model) = crate::tissue::testing::cube(16, &[]);
+        let mat = crate::tissue::testing::MATERIAL;
+        let mut tissue = Tissue::new(l, model, &[mat], &[]);
+        let (model, state) = (&tissue.model, &mut tissue.state);
+        for v in 0..model.nv {
+            let r = [0, 1, 2].map(|k| model.rest[k][v] * 1e3);
+            let s = (r[2] / 16.0) * (r[0] / 16.0) * (1.0 - r[0] / 16.0) * 4.0;
+            state.u[0][v] = 0.3e-3 * (r[1] / 16.0);
+            state.u[1][v] = 4e-3 * s * (r[0] / 16.0);
+            state.u[2][v] = -10e-3 * s;
+        }
+        for (tile, t) in model.tiles.iter().enumerate() {
+            let vs = t.vertices.0 as usize..t.vertices.1 as usize;
+            for k in 0..3 {
+                let (lo, hi) = crate::model::min_max(&state.u[k][vs.clone()]);
+                state.tile_u[tile][0][k] = lo;
+                state.tile_u[tile][1][k] = hi;
+            }
+        }
+        let ws = Workspace::new(&tissue.model);
+        let cut = CutParams {
+            tearing: false,
+            ..CutParams::default()
+        };
+        let cutter = Cutter::new(&tissue, cut);
+        (tissue, ws, cutter)
+    }
+
+    /// A blade along y at `x` mm, its edge at height `z` mm.
+    fn blade(x: f32, z: f32) -> Tool {
+        let r = std::f32::consts::FRAC_1_SQRT_2;
+        Tool {
+            shape: ToolShape::Capsule {
+                radius: 0.1e-3,
+                half_length: 30e-3,
+            },
+            position: [x * 1e-3, 8e-3, z * 1e-3],
+            orientation: [r, r, 0.0, 0.0],
+        }
+    }
+
+    /// Every face of the grid whose dual edge crosses the quad the edge
+    /// swept from `a` to `b`, tested one by one, in the queue's order.
+    fn every_face_crossed(tissue: &Tissue, a: &Tool, b: &Tool) -> Vec<u32> {
+        let t = &tissue.topology;
+        let centre = |p: [u32; 3]| {
+            let rest = p.map(|x| (x as f64 + 0.5) * t.voxel_size);
+            let u = t
+                .element_at(p)
+                .map_or([0.0; 3], |e| mean_u_of(t, &tissue.state, e));
+            [0, 1, 2].map(|k| rest[k] + u[k])
+        };
+        let f = |p: [f32; 3]| p.map(|x| x as f64);
+        let ((a0, b0), (a1, b1)) = (a.segment(), b.segment());
+        let (a0, b0, a1, b1) = (f(a0), f(b0), f(a1), f(b1));
+        let mut found = Vec::new();
+        for i in 0..t.cells.len() {
+            let p = t.voxel_at(i);
+            if t.cells[i] == 0 {
+                continue;
+            }
+            for axis in 0..3 {
+                let mut q = p.map(|x| x as i64);
+                q[axis] += 1;
+                if !t.occupied(q) {
+                    continue;
+                }
+                let (cp, cq) = (centre(p), centre(q.map(|x| x as u32)));
+                if segment_hits_triangle(cp, cq, a0, b0, b1)
+                    || segment_hits_triangle(cp, cq, a0, b1, a1)
+                {
+                    found.push((i as u32) << 2 | axis as u32);
+                }
+            }
+        }
+        found
+    }
+
+    #[test]
+    fn the_sweep_finds_every_crossed_face_and_examines_only_voxels_near_the_blade() {
+        for (x, z0, dz) in [(9.0, 5.0, 1.0), (5.5, 6.0, 1.5), (11.0, 4.5, 1.2)] {
+            let (mut tissue, ws, mut cutter) = bent();
+            let (a, b) = (blade(x, z0), blade(x, z0 - dz));
+            cutter.separate(&mut tissue, &ws, Some((&a, ToolMode::Blade)));
+            let c = cutter.separate(&mut tissue, &ws, Some((&b, ToolMode::Blade)));
+            let queued: Vec<u32> = cutter.pending.iter().copied().collect();
+            let every = every_face_crossed(&tissue, &a, &b);
+            assert!(!every.is_empty(), "x {x}: the stroke crosses faces");
+            assert_eq!(queued, every, "x {x}: the faces crossed, in sweep order");
+            // The box the tiles' ranges give: what the sweep examined in
+            // full before; now only the voxels whose deformed centres come
+            // within a voxel of the swept quad's box.
+            let t = &tissue.topology;
+            let (lo, hi) = {
+                let ((a0, b0), (a1, b1)) = (a.segment(), b.segment());
+                let pts = [a0, b0, a1, b1];
+                let lo = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
+                let hi =
+                    [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+                (lo, hi)
+            };
+            let mut boxed = [[f32::INFINITY; 3], [f32::NEG_INFINITY; 3]];
+            for (tile, &(rlo, rhi)) in tissue.model.tile_rest.iter().enumerate() {
+                let [umin, umax] = tissue.state.tile_u[tile];
+                let l = [0, 1, 2].map(|k| (lo[k] - umax[k]).max(rlo[k]));
+                let h = [0, 1, 2].map(|k| (hi[k] - umin[k]).min(rhi[k]));
+                if (0..3).all(|k| l[k] <= h[k]) {
+                    for k in 0..3 {
+                        boxed[0][k] = boxed[0][k].min(l[k]);
+                        boxed[1][k] = boxed[1][k].max(h[k]);
+                    }
+                }
+            }
+            let in_box: u32 = (0..3)
+                .map(|k| ((boxed[1][k] - boxed[0][k]) / 1e-3).ceil() as u32 + 2)
+                .map(|n| n.min(t.dims[0]))
+                .product();
+            // Bounded by the swept area: no more than the voxels whose
+            // deformed centres are within two voxels of the quad's box.
+            let near2 = (0..t.cells.len())
+                .filter(|&i| t.cells[i] != 0)
+                .filter(|&i| {
+                    let p = t.voxel_at(i);
+                    let e = t.element_at(p).unwrap();
+                    let u = mean_u_of(t, &tissue.state, e);
+                    (0..3).all(|k| {
+                        let c = (p[k] as f64 + 0.5) * 1e-3 + u[k];
+                        c >= lo[k] as f64 - 2e-3 && c <= hi[k] as f64 + 2e-3
+                    })
+                })
+                .count() as u32;
+            assert!(
+                c.swept <= near2 && c.swept * 2 < in_box,
+                "x {x}: {} voxels examined; {near2} within two voxels of the quad, {in_box} in the box",
+                c.swept
+            );
         }
     }
 }

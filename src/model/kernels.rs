@@ -1124,7 +1124,7 @@ pub(crate) fn tile_ranges_into(
 /// Least and greatest of `xs` (±∞ when empty), in eight lanes written as
 /// compare-and-select so that they vectorise.
 #[inline(always)]
-fn min_max(xs: &[f32]) -> (f32, f32) {
+pub(crate) fn min_max(xs: &[f32]) -> (f32, f32) {
     let mut lo = [f32::INFINITY; 8];
     let mut hi = [f32::NEG_INFINITY; 8];
     let mut chunks = xs.chunks_exact(8);

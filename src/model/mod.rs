@@ -50,6 +50,7 @@ pub use build::ModelError;
 pub use edit::{Full, LaneRef, RestElement};
 pub use grasp::{GRASP_CAPACITY, Grasp};
 pub use implicit::Residual;
+pub(crate) use kernels::min_max;
 pub use kernels::{Kernel, force_kernel, kernel};
 pub use material::{Damping, Material};
 pub use params::{Mode, Params};
