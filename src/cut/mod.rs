@@ -62,7 +62,9 @@ pub struct Budget {
     pub ops: u32,
     /// Time on the tick's clock, ns, when given. An operation is started
     /// only when the longest one seen this cycle (at first,
-    /// [`Budget::op_ns`]) would still end within it.
+    /// [`Budget::op_ns`]) would still end within it, with the second scan
+    /// for every operation done (at what it has cost an operation in the
+    /// dearest recent cycle).
     pub ns: Option<u64>,
     /// What one operation is expected to take at most, ns, before one has
     /// been timed this cycle (used with `ns` only).

@@ -283,4 +283,57 @@ mod tests {
         assert_eq!(p.cutter.pending_faces(), 0);
         assert!(crate::cut::check(&tissue).always());
     }
+
+    /// A clock 100 µs later at every reading.
+    struct Steady(u64);
+
+    impl PhaseClock for Steady {
+        fn now_ns(&mut self) -> u64 {
+            self.0 += 100_000;
+            self.0
+        }
+    }
+
+    #[test]
+    fn under_a_time_budget_the_first_scan_keeps_room_for_the_second() {
+        // Faces found, then released at once: their elements wait to be
+        // refined.
+        let (mut tissue, mut p) = cube();
+        let mut wall = WallClock::default();
+        for i in 0..40 {
+            let tool = blade(i);
+            p.tick(
+                &mut tissue,
+                Some((&tool, ToolMode::Blade)),
+                1,
+                &mut Holding::default(),
+                &mut wall,
+            );
+        }
+        p.cutter
+            .release(&mut tissue, u32::MAX, &mut CutReport::default());
+        assert!(p.cutter.queue_len() > 10, "{} queued", p.cutter.queue_len());
+        let mut clock = Steady(0);
+        let mut cycle = |ns: u64| {
+            let mut c = CutReport::default();
+            let t0 = clock.now_ns();
+            let budget = Budget {
+                ops: 64,
+                ns: Some(ns),
+                op_ns: 100_000,
+            };
+            p.cutter
+                .reconstruct(&mut tissue, &mut clock, t0, budget, &mut c);
+            c.ops
+        };
+        // Every reading 100 µs on: the fifth operation would start at
+        // 600 µs past `t0` and its 100 µs end after 650; nothing is known
+        // of the second scan yet, so four.
+        assert_eq!(cycle(650_000), 4);
+        // The second scan took a reading's 100 µs over those four, 25 µs
+        // an operation: the fourth would now end at 600 µs with 100 µs of
+        // second scan after it, so three. (Without the reserve: four.)
+        assert_eq!(cycle(650_000), 3);
+        assert!(crate::cut::check(&tissue).always());
+    }
 }

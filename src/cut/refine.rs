@@ -90,6 +90,9 @@ pub(crate) struct Scratch {
     selected: FixedVec<Selected>,
     /// Temporary midpoints (point indices) that were not vertex points.
     temp: FixedVec<u32>,
+    /// What phase 2 has cost an operation, ns (the dearest cycle's, an
+    /// eighth forgotten a cycle): kept for in phase 1 under a time budget.
+    phase2_op_ns: u64,
 }
 
 impl Scratch {
@@ -97,6 +100,7 @@ impl Scratch {
         Self {
             selected: FixedVec::with_capacity(elements),
             temp: FixedVec::with_capacity(TEMP_POINTS),
+            phase2_op_ns: 0,
         }
     }
 }
@@ -124,9 +128,12 @@ impl Cutter {
         self.scratch.selected.clear();
         self.scratch.temp.clear();
         // Phase 1, in increasing level. With a time budget, an operation
-        // starts only if the longest one so far would still fit.
+        // starts only if the longest one so far would still fit, and with
+        // it phase 2 for every operation done (at what phase 2 has cost
+        // an operation so far).
         let mut longest = budget.op_ns;
         let mut last = budget.ns.map(|_| clock.now_ns());
+        let p2 = self.scratch.phase2_op_ns;
         'levels: for l in 1..=t.max_level {
             let n = self.queue.levels[l as usize].len();
             for _ in 0..n {
@@ -137,7 +144,7 @@ impl Cutter {
                             longest = longest.max(now - prev);
                         }
                         last = Some(now);
-                        now - t0 + longest > ns
+                        now - t0 + longest + (c.ops as u64 + 1) * p2 > ns
                     }
                     _ => false,
                 };
@@ -170,6 +177,7 @@ impl Cutter {
             c.queued = self.queue.len() as u32;
             return;
         }
+        let t2 = clock.now_ns();
         self.momentum.begin();
         for k in 0..self.scratch.selected.len() {
             let s = self.scratch.selected[k];
@@ -180,6 +188,13 @@ impl Cutter {
         }
         if let Err(full) = self.commit(t, model, state) {
             self.out_of_room(full, c);
+        }
+        if budget.ns.is_some() && c.ops > 0 {
+            // The longest so far, decaying by an eighth a cycle: one
+            // dear cycle is remembered for a while, not for ever.
+            let per = (clock.now_ns() - t2) / c.ops as u64;
+            let kept = self.scratch.phase2_op_ns;
+            self.scratch.phase2_op_ns = per.max(kept - kept / 8);
         }
         c.queued = self.queue.len() as u32;
     }
