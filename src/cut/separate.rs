@@ -439,7 +439,7 @@ impl Cutter {
             let b1 = w1.map(|x| ((x - 1) >> l) + 1);
             self.blade_block(t, state, l, [b0, b1], [v0, v1, w1], g, near, crosses, c);
         }
-        let top = PRUNE_LEVEL.min(top);
+        let pl = PRUNE_LEVEL.min(top);
         self.range_round = self.range_round.wrapping_add(1);
         if self.range_round == 0 {
             self.tile_round.fill(0);
@@ -447,14 +447,14 @@ impl Cutter {
         }
         let made = made_ranges(model, state);
         let tol = 1e-6 * hh;
-        let t0 = v0.map(|x| x >> top);
-        let t1 = w1.map(|x| ((x - 1) >> top) + 1);
+        let t0 = v0.map(|x| x >> pl);
+        let t1 = w1.map(|x| ((x - 1) >> pl) + 1);
         for tz in t0[2]..t1[2] {
             for ty in t0[1]..t1[1] {
                 for tx in t0[0]..t1[0] {
                     let tb = [tx, ty, tz];
-                    let bm0 = tb.map(|x| (x << top) as f64 * hh - tol);
-                    let bm1 = tb.map(|x| ((x + 1) << top) as f64 * hh + tol);
+                    let bm0 = tb.map(|x| (x << pl) as f64 * hh - tol);
+                    let bm1 = tb.map(|x| ((x + 1) << pl) as f64 * hh + tol);
                     let meets = |(lo, hi): RestBox| {
                         (0..3).all(|k| lo[k] as f64 <= bm1[k] && hi[k] as f64 >= bm0[k])
                     };
@@ -481,13 +481,11 @@ impl Cutter {
                             && bm1[k] - 0.5 * hh + uhi[k] as f64 + tol >= glo[k]
                             && bm0[k] + 0.5 * hh + ulo[k] as f64 - tol <= ghi[k]
                     });
-
                     if !reach {
                         continue;
                     }
-
-                    for l in 0..=top {
-                        let sh = top - l;
+                    for l in 0..=pl {
+                        let sh = pl - l;
                         let b0 = [0, 1, 2].map(|k| (tb[k] << sh).max(v0[k] >> l));
                         let b1 = [0, 1, 2].map(|k| ((tb[k] + 1) << sh).min(((w1[k] - 1) >> l) + 1));
                         self.blade_block(t, state, l, [b0, b1], [v0, v1, w1], g, near, crosses, c);
