@@ -31,8 +31,8 @@
 //! `5e6e56919293a3f5` (`docs/realtime.md`, "The virtual clock").
 //!
 //! Re-pinned when the blade's sweep began to examine only the voxels
-//! whose deformed centres come within their element's reach of the swept
-//! quad (issue 16): it finds the same faces in the same order (with the cost table's
+//! whose deformed centres come within a voxel of the swept quad (issue
+//! 16): it finds the same faces in the same order (with the cost table's
 //! `blade_ns` at 0 every shipped run ends in the same state before and
 //! after), but the cost table charges `blade_ns` per voxel examined, so a
 //! sweeping tick is cheaper on the virtual clock and the planner does
@@ -54,8 +54,8 @@ type Golden = (u64, u64, u64, u64, usize, &'static str);
 
 fn golden(k: Kernel) -> Golden {
     match k {
-        Kernel::Portable => (0, 538, 300, 1904, 8846, "b9c547e937bb6dbf"),
-        Kernel::Avx2Fma | Kernel::Avx512Vl => (0, 741, 562, 2034, 8908, "2da872e16b6c39ab"),
+        Kernel::Portable => (0, 552, 351, 1919, 8835, "0f4e189b77efb54b"),
+        Kernel::Avx2Fma | Kernel::Avx512Vl => (0, 756, 577, 2030, 8910, "e5db9ba064db0a11"),
     }
 }
 

@@ -38,15 +38,15 @@ const CUBE_32_SI: &str = r#"Scene(
 /// same). Before that the figures were portable (538, 399, 1424, 8707,
 /// `c0c208eb629f5d24`) and AVX2/AVX-512 (542, 377, 1477, 8748,
 /// `e3a3df862227ba43`), which the old keys gave to the bit. Re-pinned
-/// again when the blade's sweep began to examine only the voxels within
-/// reach of it (issue 16: the same faces found, but a sweeping tick is cheaper on the
+/// again when the blade's sweep began to examine only the voxels near it
+/// (issue 16: the same faces found, but a sweeping tick is cheaper on the
 /// virtual clock, which charges `blade_ns` per voxel examined); before:
 /// portable (553, 398, 1461, 8749, `f3963b969f1c3f98`), AVX2/AVX-512 (556,
 /// 368, 1486, 8783, `25297fb56f5147a3`).
 fn old_keys_golden(k: Kernel) -> (u64, u64, u64, usize, &'static str) {
     match k {
-        Kernel::Portable => (599, 407, 1631, 8876, "41545f0e46c0a23b"),
-        Kernel::Avx2Fma | Kernel::Avx512Vl => (611, 381, 1715, 8957, "8098710c47386c2b"),
+        Kernel::Portable => (590, 399, 1660, 8884, "7e3b957a375a85d1"),
+        Kernel::Avx2Fma | Kernel::Avx512Vl => (621, 401, 1735, 8964, "673127dc1c9baf02"),
     }
 }
 
