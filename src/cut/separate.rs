@@ -683,16 +683,24 @@ mod tests {
     /// to 10 mm along x and leans by up to 4 mm along y, so the tiles'
     /// displacement ranges, and the box they give the sweep, are wide.
     fn bent() -> (Tissue, Workspace, Cutter) {
+        displaced(|r| {
+            let s = (r[2] / 16.0) * (r[0] / 16.0) * (1.0 - r[0] / 16.0) * 4.0;
+            [0.3 * (r[1] / 16.0), 4.0 * s * (r[0] / 16.0), -10.0 * s]
+        })
+    }
+
+    /// A 16³ cube (1 mm voxels) whose vertex at rest `r` (mm) is
+    /// displaced by `u(r)` (mm), with its tiles' ranges taken.
+    fn displaced(u: impl Fn([f32; 3]) -> [f32; 3]) -> (Tissue, Workspace, Cutter) {
         let (l, model) = crate::tissue::testing::cube(16, &[]);
         let mat = crate::tissue::testing::MATERIAL;
         let mut tissue = Tissue::new(l, model, &[mat], &[]);
         let (model, state) = (&tissue.model, &mut tissue.state);
         for v in 0..model.nv {
-            let r = [0, 1, 2].map(|k| model.rest[k][v] * 1e3);
-            let s = (r[2] / 16.0) * (r[0] / 16.0) * (1.0 - r[0] / 16.0) * 4.0;
-            state.u[0][v] = 0.3e-3 * (r[1] / 16.0);
-            state.u[1][v] = 4e-3 * s * (r[0] / 16.0);
-            state.u[2][v] = -10e-3 * s;
+            let d = u([0, 1, 2].map(|k| model.rest[k][v] * 1e3));
+            for k in 0..3 {
+                state.u[k][v] = d[k] * 1e-3;
+            }
         }
         for (tile, t) in model.tiles.iter().enumerate() {
             let vs = t.vertices.0 as usize..t.vertices.1 as usize;
@@ -819,6 +827,67 @@ mod tests {
                 "x {x}: {} voxels examined; {near2} within two voxels of the quad, {in_box} in the box",
                 c.swept
             );
+        }
+    }
+
+    #[test]
+    fn faces_with_an_end_near_the_blade_are_found_and_only_long_edges_are_not() {
+        // The half x > 8 mm stretched to three times its length along x,
+        // the other half at rest (a voxel's centre moves with its
+        // element's mean, so the stretch shows between elements): a blade
+        // along y at x = 12 mm crosses dual edges whose lower end is more
+        // than a voxel from the quad's box and whose upper end is near it
+        // (tested from above), and long ones with neither end near.
+        let (mut tissue, ws, mut cutter) = displaced(|r| [2.0 * (r[0] - 8.0).max(0.0), 0.0, 0.0]);
+        let (a, b) = (blade(12.0, 12.0), blade(12.0, 9.0));
+        cutter.separate(&mut tissue, &ws, Some((&a, ToolMode::Blade)));
+        cutter.separate(&mut tissue, &ws, Some((&b, ToolMode::Blade)));
+        let queued: Vec<u32> = cutter.pending.iter().copied().collect();
+        let every = every_face_crossed(&tissue, &a, &b);
+        let t = &tissue.topology;
+        let centre = |p: [u32; 3]| {
+            let e = t.element_at(p).unwrap();
+            let u = mean_u_of(t, &tissue.state, e);
+            [0, 1, 2].map(|k| (p[k] as f64 + 0.5) * 1e-3 + u[k])
+        };
+        let ((a0, b0), (a1, b1)) = (a.segment(), b.segment());
+        let pts = [a0, b0, a1, b1];
+        let near = |c: [f64; 3]| {
+            (0..3).all(|k| {
+                let lo = pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min) as f64;
+                let hi = pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max) as f64;
+                c[k] >= lo - 1e-3 && c[k] <= hi + 1e-3
+            })
+        };
+        let ends = |f: u32| {
+            let p = t.voxel_at((f >> 2) as usize);
+            let mut q = p;
+            q[(f & 3) as usize] += 1;
+            (centre(p), centre(q))
+        };
+        let reached: Vec<u32> = every
+            .iter()
+            .copied()
+            .filter(|&f| {
+                let (cp, cq) = ends(f);
+                near(cp) || near(cq)
+            })
+            .collect();
+        let from_above = reached.iter().filter(|&&f| !near(ends(f).0)).count();
+        assert!(
+            from_above > 0,
+            "{} faces, none near only above",
+            every.len()
+        );
+        assert_eq!(
+            queued, reached,
+            "every crossed face with an end near the quad"
+        );
+        // What is not found: edges longer than two voxels.
+        for &f in every.iter().filter(|f| !reached.contains(f)) {
+            let (cp, cq) = ends(f);
+            let len = (0..3).map(|k| (cq[k] - cp[k]).powi(2)).sum::<f64>().sqrt();
+            assert!(len > 2e-3, "face {f}: a {len} m edge with neither end near");
         }
     }
 }
