@@ -832,14 +832,26 @@ mod tests {
 
     #[test]
     fn faces_with_an_end_near_the_blade_are_found_and_only_long_edges_are_not() {
-        // The half x > 8 mm stretched to three times its length along x,
-        // the other half at rest (a voxel's centre moves with its
-        // element's mean, so the stretch shows between elements): a blade
+        // Stretched along x (a voxel's centre moves with its element's
+        // mean, so the stretch shows between elements): the half x > 8 mm
+        // to three times its length, the other half at rest, and a blade
         // along y at x = 12 mm crosses dual edges whose lower end is more
         // than a voxel from the quad's box and whose upper end is near it
-        // (tested from above), and long ones with neither end near.
-        let (mut tissue, ws, mut cutter) = displaced(|r| [2.0 * (r[0] - 8.0).max(0.0), 0.0, 0.0]);
-        let (a, b) = (blade(12.0, 12.0), blade(12.0, 9.0));
+        // (tested from above); the whole cube to twice its length, and a
+        // blade at x = 14.7 mm crosses long ones with neither end near too.
+        let half = |r: [f32; 3]| [2.0 * (r[0] - 8.0).max(0.0), 0.0, 0.0];
+        let whole = |r: [f32; 3]| [r[0], 0.0, 0.0];
+        faces_near_the_blade(&half, 12.0, true, false);
+        faces_near_the_blade(&whole, 14.7, true, true);
+    }
+
+    /// The sweep's faces for a blade at `x` mm in a cube displaced by
+    /// `u`: every crossed face with an end near the quad; whether some
+    /// are near only at their upper end (`above`) and whether long ones
+    /// with neither end near are crossed (`long`).
+    fn faces_near_the_blade(u: &dyn Fn([f32; 3]) -> [f32; 3], x: f32, above: bool, long: bool) {
+        let (mut tissue, ws, mut cutter) = displaced(u);
+        let (a, b) = (blade(x, 12.0), blade(x, 9.0));
         cutter.separate(&mut tissue, &ws, Some((&a, ToolMode::Blade)));
         cutter.separate(&mut tissue, &ws, Some((&b, ToolMode::Blade)));
         let queued: Vec<u32> = cutter.pending.iter().copied().collect();
@@ -874,11 +886,9 @@ mod tests {
             })
             .collect();
         let from_above = reached.iter().filter(|&&f| !near(ends(f).0)).count();
-        assert!(
-            from_above > 0,
-            "{} faces, none near only above",
-            every.len()
-        );
+        assert_eq!(from_above > 0, above, "x {x}: {from_above} near only above");
+        let short = reached.len() < every.len();
+        assert_eq!(short, long, "x {x}: {} of {}", reached.len(), every.len());
         assert_eq!(
             queued, reached,
             "every crossed face with an end near the quad"
@@ -887,7 +897,10 @@ mod tests {
         for &f in every.iter().filter(|f| !reached.contains(f)) {
             let (cp, cq) = ends(f);
             let len = (0..3).map(|k| (cq[k] - cp[k]).powi(2)).sum::<f64>().sqrt();
-            assert!(len > 2e-3, "face {f}: a {len} m edge with neither end near");
+            assert!(
+                len > 2e-3,
+                "x {x}, face {f}: a {len} m edge, neither end near"
+            );
         }
     }
 }
