@@ -166,7 +166,14 @@ pub(super) fn publish_thread(side: PublisherSide) -> OutletCounts {
                 std::thread::park_timeout(TOPOLOGY_CONNECT);
                 continue;
             }
-            Err(TryRecvError::Disconnected) => break,
+            Err(TryRecvError::Disconnected) => {
+                // The loop has ended: a subscriber that joined since the
+                // last update still gets the latest topology.
+                if let Some((_, port)) = &topo {
+                    let _ = port.update_connections();
+                }
+                break;
+            }
         };
         let sent = match o {
             Out::Stats(r) => {
