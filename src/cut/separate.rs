@@ -75,6 +75,13 @@ fn mean_u_of(t: &Topology, state: &State, e: u32) -> [f64; 3] {
     mean_u
 }
 
+/// The least and greatest corner of the box around `pts`.
+fn box_of(pts: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    let lo = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
+    let hi = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+    (lo, hi)
+}
+
 /// A rest box (least, greatest corner), m.
 type RestBox = ([f32; 3], [f32; 3]);
 
@@ -350,9 +357,7 @@ impl Cutter {
         let Some((a0, b0)) = self.blade_prev[id].replace((a1, b1)) else {
             return;
         };
-        let pts = [a0, b0, a1, b1];
-        let lo = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
-        let hi = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+        let (lo, hi) = box_of(&[a0, b0, a1, b1]);
         // Where the crossed voxels rest: the box moved back by each
         // tile's displacements, within the tile.
         let mut qlo = [f32::INFINITY; 3];
@@ -732,17 +737,27 @@ mod tests {
         }
     }
 
+    /// Voxel `p`'s deformed centre, computed on its own.
+    fn centre_at(tissue: &Tissue, p: [u32; 3]) -> [f64; 3] {
+        let t = &tissue.topology;
+        let rest = p.map(|x| (x as f64 + 0.5) * t.voxel_size);
+        let u = t
+            .element_at(p)
+            .map_or([0.0; 3], |e| mean_u_of(t, &tissue.state, e));
+        [0, 1, 2].map(|k| rest[k] + u[k])
+    }
+
+    /// The box the edge swept from `a` to `b`.
+    fn swept(a: &Tool, b: &Tool) -> ([f32; 3], [f32; 3]) {
+        let ((a0, b0), (a1, b1)) = (a.segment(), b.segment());
+        box_of(&[a0, b0, a1, b1])
+    }
+
     /// Every face of the grid whose dual edge crosses the quad the edge
     /// swept from `a` to `b`, tested one by one, in the queue's order.
     fn every_face_crossed(tissue: &Tissue, a: &Tool, b: &Tool) -> Vec<u32> {
         let t = &tissue.topology;
-        let centre = |p: [u32; 3]| {
-            let rest = p.map(|x| (x as f64 + 0.5) * t.voxel_size);
-            let u = t
-                .element_at(p)
-                .map_or([0.0; 3], |e| mean_u_of(t, &tissue.state, e));
-            [0, 1, 2].map(|k| rest[k] + u[k])
-        };
+        let centre = |p: [u32; 3]| centre_at(tissue, p);
         let f = |p: [f32; 3]| p.map(|x| x as f64);
         let ((a0, b0), (a1, b1)) = (a.segment(), b.segment());
         let (a0, b0, a1, b1) = (f(a0), f(b0), f(a1), f(b1));
@@ -784,14 +799,7 @@ mod tests {
             // full before; now only the voxels whose deformed centres come
             // within a voxel of the swept quad's box.
             let t = &tissue.topology;
-            let (lo, hi) = {
-                let ((a0, b0), (a1, b1)) = (a.segment(), b.segment());
-                let pts = [a0, b0, a1, b1];
-                let lo = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
-                let hi =
-                    [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
-                (lo, hi)
-            };
+            let (lo, hi) = swept(&a, &b);
             let mut boxed = [[f32::INFINITY; 3], [f32::NEG_INFINITY; 3]];
             for (tile, &(rlo, rhi)) in tissue.model.tile_rest.iter().enumerate() {
                 let [umin, umax] = tissue.state.tile_u[tile];
@@ -813,13 +821,8 @@ mod tests {
             let near2 = (0..t.cells.len())
                 .filter(|&i| t.cells[i] != 0)
                 .filter(|&i| {
-                    let p = t.voxel_at(i);
-                    let e = t.element_at(p).unwrap();
-                    let u = mean_u_of(t, &tissue.state, e);
-                    (0..3).all(|k| {
-                        let c = (p[k] as f64 + 0.5) * 1e-3 + u[k];
-                        c >= lo[k] as f64 - 2e-3 && c <= hi[k] as f64 + 2e-3
-                    })
+                    let c = centre_at(&tissue, t.voxel_at(i));
+                    (0..3).all(|k| c[k] >= lo[k] as f64 - 2e-3 && c[k] <= hi[k] as f64 + 2e-3)
                 })
                 .count() as u32;
             assert!(
@@ -857,19 +860,10 @@ mod tests {
         let queued: Vec<u32> = cutter.pending.iter().copied().collect();
         let every = every_face_crossed(&tissue, &a, &b);
         let t = &tissue.topology;
-        let centre = |p: [u32; 3]| {
-            let e = t.element_at(p).unwrap();
-            let u = mean_u_of(t, &tissue.state, e);
-            [0, 1, 2].map(|k| (p[k] as f64 + 0.5) * 1e-3 + u[k])
-        };
-        let ((a0, b0), (a1, b1)) = (a.segment(), b.segment());
-        let pts = [a0, b0, a1, b1];
+        let centre = |p: [u32; 3]| centre_at(&tissue, p);
+        let (lo, hi) = swept(&a, &b);
         let near = |c: [f64; 3]| {
-            (0..3).all(|k| {
-                let lo = pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min) as f64;
-                let hi = pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max) as f64;
-                c[k] >= lo - 1e-3 && c[k] <= hi + 1e-3
-            })
+            (0..3).all(|k| c[k] >= lo[k] as f64 - 1e-3 && c[k] <= hi[k] as f64 + 1e-3)
         };
         let ends = |f: u32| {
             let p = t.voxel_at((f >> 2) as usize);
